@@ -1,0 +1,1 @@
+"""Metrics tables, comparisons and figures for offline results and recorded bags alike."""

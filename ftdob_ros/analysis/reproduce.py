@@ -1,0 +1,123 @@
+"""
+``ftdob reproduce``: the paper's four scenarios with the three observers, tables and the
+figures that correspond to its Figures 1-5 and 8-10.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ftdob_ros.analysis import figures
+from ftdob_ros.analysis import tables
+from ftdob_ros.analysis.series import analyze
+from ftdob_ros.analysis.series import from_sim
+from ftdob_ros.core.scenarios import COMPARED
+from ftdob_ros.core.scenarios import SCENARIOS
+
+KEYS_OPEN = ('est_rms', 'est_max')
+KEYS_CLOSED = KEYS_OPEN + ('max_abs_error', 'mean_abs_error', 'std_error')
+PAPER_TABLE1 = {'ftdob': (0.1484, 0.0205, 0.0212), 'ldob': (0.1857, 0.0420, 0.0261),
+                'eso': (0.4299, 0.2094, 0.1111)}
+
+
+def run_all(observers=COMPARED, scenarios=None, dt=None):
+    """Simulate every scenario with every observer: {scenario: {observer: RunSeries}}."""
+    out = {}
+    for name in scenarios or SCENARIOS:
+        sc = SCENARIOS[name]
+        out[name] = {ob: from_sim(sc.simulate(ob, dt=dt), label=ob) for ob in observers}
+    return out
+
+
+def metrics_of(runs) -> dict:
+    """{scenario: {observer: {metric: value}}} with the JSON keys of the issue."""
+    out = {}
+    for name, by_obs in runs.items():
+        sc = SCENARIOS[name]
+        keys = KEYS_CLOSED if sc.closed_loop else KEYS_OPEN
+        out[name] = {}
+        for ob, series in by_obs.items():
+            m = analyze(series, cycles=sc.cycles, period=sc.period(), est_start_s=sc.est_start_s)
+            out[name][ob] = {k: m[k] for k in keys}
+    return out
+
+
+def write_figures(runs, out_dir) -> list:
+    """PNG figures corresponding to the paper's Figures 1-5 and 8-10."""
+    out_dir = Path(out_dir)
+    made = []
+
+    def add(path):
+        if path is not None:
+            made.append(path)
+
+    def window(name):
+        sc = SCENARIOS[name]
+        return (sc.est_start_s, sc.duration_s)
+
+    sq = list(runs.get('sim_open_square', {}).values())
+    if sq:
+        add(figures.overlay(sq, 'd_hat', out_dir / 'fig01_sim_open_square_estimates.png',
+                            true_key='d', ylabel='lumped disturbance [rad/s^2]',
+                            title='Fig. 1: disturbance estimates, square-pulse disturbance'))
+        add(figures.overlay(sq, 'est_error', out_dir / 'fig02_sim_open_square_errors.png',
+                            ylabel='estimation error d_hat - d [rad/s^2]',
+                            title='Fig. 2: estimation errors, square-pulse disturbance'))
+    sine = list(runs.get('sim_open_sine', {}).values())
+    if sine:
+        add(figures.overlay(sine, 'est_error', out_dir / 'fig03_sim_open_sine_errors.png',
+                            ylabel='estimation error d_hat - d [rad/s^2]', xlim=window(
+                                'sim_open_sine'),
+                            title='Fig. 3: estimation errors, sinusoidal disturbance'))
+    cl = list(runs.get('sim_closed', {}).values())
+    if cl:
+        add(figures.overlay(cl, 'est_error', out_dir / 'fig04_sim_closed_errors.png',
+                            ylabel='estimation error d_hat - d [rad/s^2]',
+                            xlim=window('sim_closed'),
+                            title='Fig. 4: estimation errors in closed loop (t >= 0.5 s)'))
+        add(figures.overlay(cl, 'e', out_dir / 'fig05_sim_closed_tracking.png',
+                            ylabel='tracking error e [rad]', xlim=window('sim_closed'),
+                            title='Fig. 5: tracking errors of C1 (FTDOB), C2 (LDOB), C3 (ESO)'))
+    dc = runs.get('dc_motor', {})
+    if dc:
+        add(figures.overlay(list(dc.values()), 'e', out_dir / 'fig08_dc_motor_tracking.png',
+                            ylabel='tracking error e [rad]',
+                            title='Fig. 8: DC motor tracking errors, C1/C2/C3'))
+        if 'ftdob' in dc:
+            add(figures.overlay([dc['ftdob']], 'd_hat', out_dir / 'fig09_dc_motor_estimate.png',
+                                true_key='d', ylabel='lumped disturbance [rad/s^2]',
+                                title='Fig. 9: DC motor, FTDOB disturbance estimate'))
+            add(figures.overlay([dc['ftdob']], 'u', out_dir / 'fig10_dc_motor_input.png',
+                                ylabel='control input u [V]',
+                                title='Fig. 10: DC motor, control input of C1 (FTDOB)'))
+    return made
+
+
+def render_tables(metrics: dict, fmt: str = 'table') -> str:
+    """One table per scenario."""
+    blocks = []
+    for name, by_obs in metrics.items():
+        sc = SCENARIOS[name]
+        rows = list(by_obs.items())
+        cols = tables.TABLE1 + (('est_max', 'max|d~| [rad/s^2]'), ('est_rms', 'RMS d~ [rad/s^2]'))
+        blocks.append(tables.render(rows, fmt, cols, title=f'{name}: {sc.title}'))
+    if 'dc_motor' in metrics:
+        paper = [(f'{ob} (paper, real motor)', dict(zip(('max_abs_error', 'mean_abs_error',
+                                                         'std_error'), v)))
+                 for ob, v in PAPER_TABLE1.items()]
+        blocks.append(tables.render(paper, fmt, tables.TABLE1,
+                                    title='Table 1 of the paper (experiment, for reference)'))
+    return '\n\n'.join(blocks)
+
+
+def reproduce(out_dir=None, json_path=None, fmt='table') -> dict:
+    """Run everything, print-ready text in ``['text']``, figures in ``['figures']``."""
+    runs = run_all()
+    metrics = metrics_of(runs)
+    made = write_figures(runs, out_dir) if out_dir else []
+    if json_path:
+        path = Path(json_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(metrics, indent=2, sort_keys=True))
+    return {'metrics': metrics, 'figures': made, 'text': render_tables(metrics, fmt)}

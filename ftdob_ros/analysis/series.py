@@ -1,0 +1,143 @@
+"""
+One run as aligned sampled series, whatever it came from (``ftdob sim`` or a bag).
+
+Both sources are turned into :class:`RunSeries` and analysed by :func:`analyze`, so the
+same configuration gives the same numbers offline and through the ROS graph.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from dataclasses import field
+
+import numpy as np
+
+from ftdob_ros.core import metrics as M
+from ftdob_ros.core.timebase import NS_PER_S
+
+
+@dataclass
+class RunSeries:
+    """
+    Aligned series of one run; every array has one entry per sample (N,).
+
+    Attributes
+    ----------
+    label : str
+        Row label (observer type, or the file/directory name).
+    t_ns : ndarray int64
+        Sample stamps [ns].
+    position, velocity : ndarray
+        Measured x1 [rad], x2 [rad/s].
+    u : ndarray or None
+        Commanded input u_k [V].
+    x1d : ndarray or None
+        Reference position [rad].
+    d, d_hat : ndarray or None
+        True lumped disturbance and its estimate [rad/s^2].
+    meta : dict
+        Configuration (observer type, gains, scenario), and ``missing``: what the source
+        did not have.
+    """
+
+    label: str
+    t_ns: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    u: np.ndarray | None = None
+    x1d: np.ndarray | None = None
+    d: np.ndarray | None = None
+    d_hat: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time since the first sample [s]."""
+        return (self.t_ns - self.t_ns[0]) / NS_PER_S
+
+    @property
+    def e(self):
+        """Tracking error x1 - x1d [rad], or None without a reference."""
+        return None if self.x1d is None else self.position - self.x1d
+
+    @property
+    def est_error(self):
+        """Estimation error d_hat - d [rad/s^2], or None."""
+        if self.d is None or self.d_hat is None:
+            return None
+        return self.d_hat - self.d
+
+
+def from_sim(result, label: str | None = None) -> RunSeries:
+    """RunSeries of an ``ftdob sim`` result (SimResult)."""
+    meta = dict(result.meta)
+    return RunSeries(label=label or meta.get('observer_type', 'sim'),
+                     t_ns=np.asarray(result.t_ns, dtype=np.int64),
+                     position=result.y[:, 0], velocity=result.y[:, 1] if result.y.shape[1] > 1
+                     else np.zeros(len(result.t_ns)),
+                     u=result.u_cmd, x1d=None if result.ref is None else result.ref[:, 0],
+                     d=result.d, d_hat=result.d_hat, meta=meta)
+
+
+def analyze(series: RunSeries, *, cycles: int = 2, period: float | None = None,
+            est_start_s: float = 0.5) -> dict:
+    """
+    All metrics of one run.
+
+    Parameters
+    ----------
+    series : RunSeries
+    cycles : int
+        Reference periods for Table 1 (the last ``cycles`` of the record).
+    period : float, optional
+        Reference period [s]; default from ``meta['reference_period_s']``.
+    est_start_s : float
+        Estimation errors are taken over t >= est_start_s after the first sample [s].
+
+    Returns
+    -------
+    dict
+        Metric name -> value, plus ``notes``: a list of what could not be computed and why.
+    """
+    out = {'samples': int(series.t_ns.size)}
+    notes = list(series.meta.get('missing', []))
+    if series.t_ns.size < 2:
+        raise M.MetricsError(f'{series.label}: fewer than two samples')
+    t = series.t
+    out['duration_s'] = float(t[-1] + (t[-1] - t[-2]))
+    period = period if period is not None else series.meta.get('reference_period_s')
+    e = series.e
+    if e is None:
+        notes.append('no reference: tracking metrics skipped')
+    else:
+        if period:
+            try:
+                out.update(M.table1(t, e, float(period), cycles))
+            except M.MetricsError as err:
+                notes.append(f'Table 1 skipped: {err}')
+        else:
+            notes.append('no reference period (give --period): Table 1 skipped')
+        for key, value in M.integral_criteria(t, e).items():
+            out[f'e_{key}'] = value
+    err = series.est_error
+    if err is None:
+        notes.append('no true disturbance or no estimate: estimation metrics skipped')
+    else:
+        try:
+            out.update(M.estimation_error(t, series.d_hat, series.d, est_start_s))
+        except M.MetricsError as exc:
+            notes.append(f'estimation metrics skipped: {exc}')
+        settle = M.settling_times(t, series.d_hat, series.d)
+        if settle:
+            times = [s['settling_time'] for s in settle]
+            finite = [v for v in times if np.isfinite(v)]
+            out['jumps'] = len(settle)
+            out['settling_time_max'] = float(max(finite)) if len(finite) == len(times) \
+                else float('nan')
+            out['settling_time_mean'] = float(np.mean(finite)) if finite else float('nan')
+    if series.u is None:
+        notes.append('no control input: effort metrics skipped')
+    else:
+        out.update(M.control_effort(t, series.u))
+    out['notes'] = notes
+    return out

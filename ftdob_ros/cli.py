@@ -1,0 +1,208 @@
+"""
+The ``ftdob`` command: sim, reproduce, bench, bringup, analyze, demo.
+
+Run ``ftdob <command> --help`` for each command's options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ftdob_ros.core.observers import OBSERVER_TYPES
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def _positive_float(text):
+    try:
+        value = float(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from err
+    if not value > 0.0 or value != value or value == float('inf'):
+        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text!r}')
+    return value
+
+
+def cmd_sim(args) -> int:
+    from ftdob_ros.analysis import tables
+    from ftdob_ros.analysis.series import analyze
+    from ftdob_ros.analysis.series import from_sim
+    from ftdob_ros.core.scenarios import get_scenario
+    from ftdob_ros.core.scenarios import simulate_params
+
+    if args.params:
+        from ftdob_ros.graph.config import load_params_file
+        node_params = load_params_file(args.params)
+        if args.observer:
+            node_params['observer']['observer_type'] = args.observer
+        sc = get_scenario(args.scenario) if args.scenario else None
+        duration = args.duration or (sc.duration_s if sc else None)
+        if duration is None:
+            raise CliError('--duration is needed with --params and no scenario')
+        result = simulate_params(node_params, duration, meta={'params_file': str(args.params)})
+        cycles, period, est_start = 2, None, 0.5
+    else:
+        if not args.scenario:
+            raise CliError('give a SCENARIO (or --params FILE)')
+        sc = get_scenario(args.scenario)
+        result = sc.simulate(args.observer or 'ftdob', dt=args.dt, duration=args.duration)
+        cycles, period, est_start = sc.cycles, sc.period(), sc.est_start_s
+    series = from_sim(result)
+    m = analyze(series, cycles=cycles, period=period, est_start_s=est_start)
+    notes = m.pop('notes')
+    print(tables.render([(series.label, m)], args.format,
+                        title=f'{result.meta.get("scenario", args.params)}: '
+                              f'{result.meta["steps"]} samples of '
+                              f'{result.meta["dt_ns"] / 1e9:g} s'))
+    for note in notes:
+        if not note.startswith('no reference'):
+            print(f'note: {note}')
+    if args.out:
+        path = result.save(args.out)
+        print(f'wrote {path}')
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from ftdob_ros.analysis.reproduce import reproduce
+
+    out = reproduce(args.out, args.json, args.format)
+    print(out['text'])
+    if out['figures']:
+        print(f'\nfigures written to {Path(args.out).resolve()}:')
+        for p in out['figures']:
+            print(f'  {p.name}')
+    if args.json:
+        print(f'metrics written to {args.json}')
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from ftdob_ros import bench
+
+    if args.graph:
+        from ftdob_ros.graph import bench_graph
+        figures = bench_graph.run(args)
+        print(bench_graph.report(figures))
+    else:
+        figures = bench.run(repeats=args.repeats)
+        print(bench.report(figures))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(figures, indent=2))
+        print(f'figures written to {args.json}')
+    return 0
+
+
+def cmd_bringup(args) -> int:
+    from ftdob_ros.graph.bringup import main_bringup
+    return main_bringup(args)
+
+
+def cmd_analyze(args) -> int:
+    from ftdob_ros.analysis.analyze import main_analyze
+    return main_analyze(args)
+
+
+def cmd_demo(args) -> int:
+    from ftdob_ros.graph.demo import main_demo
+    return main_demo(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='ftdob', description=__doc__.strip().splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('sim', help='one offline run of a scenario; prints its metrics')
+    p.add_argument('scenario', nargs='?', help='sim_open_square, sim_open_sine, sim_closed, '
+                   'dc_motor')
+    p.add_argument('--observer', choices=OBSERVER_TYPES, help='observer type (default ftdob)')
+    p.add_argument('--dt', type=_positive_float, help='sample period [s]')
+    p.add_argument('--duration', type=_positive_float, help='run length [s]')
+    p.add_argument('--params', type=Path, help='a ROS 2 params YAML (as given to the nodes) '
+                   'instead of the scenario\'s parameters')
+    p.add_argument('--out', help='write the trajectories to FILE.npz or FILE.csv')
+    p.add_argument('--format', default='table', choices=('table', 'markdown', 'csv', 'json'))
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser('reproduce', help='all scenarios x observers: tables, figures, JSON')
+    p.add_argument('--out', help='directory for the PNG figures')
+    p.add_argument('--json', help='write {scenario: {observer: {metric: value}}} here')
+    p.add_argument('--format', default='table', choices=('table', 'markdown', 'csv', 'json'))
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser('bench', help='timing benchmarks (medians of several runs)')
+    p.add_argument('--graph', action='store_true', help='benchmark the ROS graph instead')
+    p.add_argument('--json', help='write the figures as JSON here')
+    p.add_argument('--repeats', type=int, default=3, help='runs per figure (median)')
+    p.add_argument('--params', type=Path, default=None, help='(--graph) params YAML')
+    p.add_argument('--duration', type=_positive_float, default=None,
+                   help='(--graph) seconds per run')
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser('bringup', help='start the ROS graph (one process per node)')
+    p.add_argument('--params', type=Path, required=True, help='ROS 2 params YAML of the graph')
+    p.add_argument('--observer', choices=OBSERVER_TYPES, help='override observer_type')
+    p.add_argument('--duration', type=_positive_float, default=None,
+                   help='run length [s] (sim time in lockstep); default: until Ctrl-C')
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument('--lockstep', dest='lockstep', action='store_true', default=None,
+                      help='lockstep timing (default: as the params file says)')
+    mode.add_argument('--realtime', dest='lockstep', action='store_false',
+                      help='realtime timing at the plant\'s rate_hz')
+    p.add_argument('--compose', action='store_true',
+                   help='all nodes in one process on one executor (faster)')
+    p.add_argument('--record', metavar='DIR', help='also record a bag into DIR')
+    p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
+                   help='bag storage format for --record')
+    p.add_argument('--domain-id', type=int, default=None,
+                   help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a free private one)')
+    p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                   help='override one parameter, e.g. --set plant.input_limit=24.0')
+    p.add_argument('--quiet', action='store_true', help='do not relay the nodes\' logs')
+    p.set_defaults(func=cmd_bringup)
+
+    p = sub.add_parser('analyze', help='metrics, comparison table and figures of bags or '
+                       'sim results')
+    p.add_argument('paths', nargs='+', metavar='BAG', help='rosbag2 directories (or .mcap/.db3 '
+                   'files) and/or ftdob sim results (.npz)')
+    p.add_argument('--cycles', type=int, default=2, help='reference periods for Table 1')
+    p.add_argument('--period', type=_positive_float, default=None,
+                   help='reference period [s] (default: from the recorded reference)')
+    p.add_argument('--plot', metavar='DIR', help='write the comparison figures into DIR')
+    p.add_argument('--format', default='table', choices=('table', 'markdown', 'csv', 'json'))
+    p.add_argument('--est-start', type=float, default=0.5,
+                   help='estimation errors over t >= this many seconds [s]')
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser('demo', help='the main job: the dc_motor scenario through the graph '
+                       'for ftdob, ldob and eso, recorded and compared')
+    p.add_argument('--out', default='out/demo', help='directory for bags and figures')
+    p.add_argument('--duration', type=_positive_float, default=None, help='seconds per run')
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except CliError as err:
+        print(f'ftdob {args.command}: {err}', file=sys.stderr)
+        return 2
+    except ValueError as err:  # invalid configuration, named by the core
+        print(f'ftdob {args.command}: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f'ftdob {args.command}: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,229 @@
+"""
+The paper's named scenarios, each a complete set of node parameters.
+
+``sim_open_square``, ``sim_open_sine``
+    Section 5.1.1: the mechanical system (31) with nominal model (32), open-loop input
+    u = 10 sin(2 pi t); square-pulse (case 1) or sinusoidal (case 2) external disturbance.
+``sim_closed``
+    Section 5.1.2: the same plant under the observer-based backstepping law (35),
+    x1d = 100 sin(2 pi t + pi/18), beta = (50, 25).
+``dc_motor``
+    Section 5.2 in simulation: the DC motor (36) with the paper's nominal model and gains,
+    x1d = 100 sin(pi t), 1 kHz control, an encoder of 20000 counts/rev, and a simulated
+    motor that differs from the nominal model (see DC_MOTOR_MISMATCH).
+
+The parameter sets are exactly what config/*.yaml hand to the nodes, so ``ftdob sim`` and
+a lockstep run of the ROS graph compute the same thing.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from dataclasses import field
+
+from ftdob_ros.core import params as P
+from ftdob_ros.core.profiles import parse_profile
+from ftdob_ros.core.simulator import control_state  # noqa: F401  (re-exported for callers)
+from ftdob_ros.core.simulator import run
+from ftdob_ros.core.simulator import SimResult
+from ftdob_ros.core.timebase import period_ns
+from ftdob_ros.core.timebase import to_ns
+
+COMPARED = ('ftdob', 'ldob', 'eso')
+
+# Section 5.1: mechanical system (31) and nominal model (32)
+_MECH_NOMINAL = {'nominal.theta1': 5.0, 'nominal.theta2': 8.0, 'nominal.theta3': 0.0,
+                 'nominal.coulomb': 'sign', 'nominal.coulomb_slope': 500.0}
+_MECH_PLANT = {'model': 'mechanical', 'mechanical.theta1': 10.0, 'mechanical.theta2': 15.0,
+               'mechanical.theta3': 5.0, 'coulomb': 'sign', 'encoder_counts_per_rev': 0,
+               'rate_hz': 10000.0, 'substeps': 1}  # integration step 1e-4 s
+_SIM_GAINS = {'ftdob.r1': 125.0, 'ftdob.r2': 100.0, 'ftdob.c': 5.0, 'ldob.k': 125.0,
+              'eso.w': 125.0}
+
+# Section 5.2: the nominal DC motor model (36): theta = (Kt/J, B/J, tau_c/J)
+_MOTOR_NOMINAL = {'nominal.theta1': 0.15 / 0.05, 'nominal.theta2': 0.18 / 0.05,
+                  'nominal.theta3': 0.1 / 0.05, 'nominal.coulomb': 'tanh',
+                  'nominal.coulomb_slope': 500.0}
+
+# The simulated motor is not the identified model. Each difference has a physical cause,
+# fixed before any run (nothing here was tuned towards a result):
+# the torque constant is left at its identified value: identification measures the ratio
+# theta1 = Kt/J directly, and the mismatch the issue names is in inertia and friction.
+DC_MOTOR_MISMATCH = {
+    'motor.Kt': 0.15,
+    # inertia 10 % above the identified value: coupling and encoder hub left out
+    'motor.J': 1.1 * 0.05,
+    # viscous friction 20 % above: bearing grease and brush friction vary with temperature
+    'motor.B': 1.2 * 0.18,
+    # Coulomb friction 20 % above and a sharp (sign-like) characteristic, not tanh(500 x2)
+    'motor.tau_c': 1.2 * 0.1,
+    'coulomb': 'sign',
+}
+# a load torque [N m]: a 0.1 N m load engaged at t = 5 s plus bearing/brush torque noise
+DC_MOTOR_LOAD = 'step(amplitude=0.1, time=5.0) + noise(std=0.01, cutoff=50.0, seed=1)'
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """
+    A named, complete configuration: node parameters plus what the offline run needs.
+
+    Attributes
+    ----------
+    name, title : str
+    params : dict
+        {node: {parameter: value}} for plant, observer and (closed loop) controller and
+        reference.
+    duration_s : float
+        Run length [s].
+    open_loop_input : str
+        Input profile spec u(t) [V] for open-loop scenarios ('' for closed loop).
+    cycles : int
+        Reference periods for Table 1.
+    est_start_s : float
+        Start of the estimation-error window [s].
+    figures : dict
+        The paper's figure numbers this scenario reproduces.
+    """
+
+    name: str
+    title: str
+    params: dict
+    duration_s: float
+    open_loop_input: str = ''
+    cycles: int = 2
+    est_start_s: float = 0.5
+    figures: dict = field(default_factory=dict)
+
+    @property
+    def closed_loop(self) -> bool:
+        """True if the scenario has a controller."""
+        return 'controller' in self.params
+
+    def node_params(self, observer: str | None = None, *, dt: float | None = None) -> dict:
+        """Return {node: params} with ``observer_type`` (and the sample period) overridden."""
+        out = copy.deepcopy(self.params)
+        if observer is not None:
+            out['observer']['observer_type'] = observer
+        if dt is not None:
+            if not dt > 0.0 or not math.isfinite(dt):
+                raise ValueError(f'dt must be > 0, got {dt!r}')
+            out['plant']['rate_hz'] = 1.0 / dt
+            if 'reference' in out:
+                out['reference']['rate_hz'] = 1.0 / dt
+        return out
+
+    def period(self) -> float | None:
+        """Reference period [s] for Table 1."""
+        if not self.closed_loop:
+            return None
+        return P.reference_period(self.params['reference'])
+
+    def simulate(self, observer: str = 'ftdob', *, dt: float | None = None,
+                 duration: float | None = None) -> SimResult:
+        """
+        Run the scenario offline with the given observer type.
+
+        Parameters
+        ----------
+        observer : str
+            Observer type (ftdob, ftdob_sign, ldob, eso, none).
+        dt : float, optional
+            Sample period [s] instead of the scenario's (1/rate_hz).
+        duration : float, optional
+            Run length [s] instead of ``duration_s``.
+        """
+        node_params = self.node_params(observer, dt=dt)
+        return simulate_params(node_params, duration if duration is not None
+                               else self.duration_s, open_loop_input=self.open_loop_input,
+                               meta={'scenario': self.name})
+
+
+def simulate_params(node_params: dict, duration_s: float, *, open_loop_input: str = '',
+                    meta: dict | None = None) -> SimResult:
+    """
+    Simulate a complete set of node parameters ({node: params}) for ``duration_s``.
+
+    This is what the ROS graph computes in lockstep with the same parameters.
+    """
+    if not duration_s > 0.0 or not math.isfinite(duration_s):
+        raise ValueError(f'duration must be > 0, got {duration_s!r}')
+    plant, sensor, nominal, dt_ns = P.build_plant(node_params['plant'])
+    observer = P.build_observer(node_params['observer'])
+    steps = max(1, int(round(to_ns(duration_s) / dt_ns)))
+    obs_p = P.check_types('observer', node_params['observer'])
+    meta = dict(meta or {})
+    meta.update({'observer_type': observer.kind, 'gains': observer.gains(),
+                 'dt_ns': dt_ns, 'steps': steps, 'duration_s': steps * dt_ns / 1e9,
+                 'joint_name': obs_p['joint_name']})
+    if 'controller' in node_params:
+        controller = P.build_controller(node_params['controller'])
+        reference = P.build_reference(node_params['reference'])
+        ctrl_p = P.check_types('controller', node_params['controller'])
+        meta['controller_gains'] = controller.gains()
+        meta['reference'] = reference.params()
+        period = P.reference_period(node_params['reference'])
+        if period:
+            meta['reference_period_s'] = period
+        return run(plant=plant, nominal=nominal, observer=observer, dt_ns=dt_ns, steps=steps,
+                   controller=controller, reference=reference, sensor=sensor,
+                   use_state_estimate=ctrl_p['use_velocity_estimate'], meta=meta)
+    if not open_loop_input:
+        raise ValueError('an open-loop run needs open_loop_input (a profile spec)')
+    return run(plant=plant, nominal=nominal, observer=observer, dt_ns=dt_ns, steps=steps,
+               open_loop=parse_profile(open_loop_input), sensor=sensor, meta=meta)
+
+
+def _open(name, title, disturbance, figures):
+    plant = dict(_MECH_PLANT, disturbance=disturbance, **_MECH_NOMINAL)
+    observer = dict(_SIM_GAINS, **_MECH_NOMINAL)
+    return Scenario(name, title, {'plant': plant, 'observer': observer}, 4.0,
+                    open_loop_input='sine(amplitude=10.0, frequency=1.0)', figures=figures)
+
+
+_SINE_D = f'sine(amplitude=100.0, frequency=1.0, phase={-math.pi / 3!r})'
+
+SCENARIOS = {
+    'sim_open_square': _open(
+        'sim_open_square', 'Section 5.1.1 case 1: square-pulse disturbance, open loop',
+        'square(amplitude=50.0, frequency=0.5, duty=0.5)',
+        {'estimates': 1, 'estimation_errors': 2}),
+    'sim_open_sine': _open(
+        'sim_open_sine', 'Section 5.1.1 case 2: sinusoidal disturbance, open loop',
+        _SINE_D, {'estimation_errors': 3}),
+    'sim_closed': Scenario(
+        'sim_closed', 'Section 5.1.2: observer-based backstepping (35), C1/C2/C3',
+        {'plant': dict(_MECH_PLANT, disturbance=_SINE_D, lockstep=True, **_MECH_NOMINAL),
+         'observer': dict(_SIM_GAINS, lockstep=True, **_MECH_NOMINAL),
+         'controller': dict(beta1=50.0, beta2=25.0, lockstep=True, **_MECH_NOMINAL),
+         'reference': {'reference_type': 'sine', 'amplitude': 100.0, 'frequency': 1.0,
+                       'phase': math.pi / 18, 'rate_hz': 10000.0, 'lockstep': True}},
+        4.0, figures={'estimation_errors': 4, 'tracking_errors': 5}),
+    'dc_motor': Scenario(
+        'dc_motor', 'Section 5.2 in simulation: DC motor (36), 1 kHz, encoder, mismatch',
+        {'plant': dict({'model': 'dc_motor', 'rate_hz': 1000.0, 'substeps': 2,
+                        'encoder_counts_per_rev': 20000, 'load_torque': DC_MOTOR_LOAD,
+                        'lockstep': True},
+                       **DC_MOTOR_MISMATCH, **_MOTOR_NOMINAL),
+         'observer': dict({'ftdob.r1': 8.0, 'ftdob.r2': 8.0, 'ftdob.c': 2.0, 'ldob.k': 12.0,
+                           'eso.w': 20.0, 'lockstep': True}, **_MOTOR_NOMINAL),
+         'controller': dict(beta1=8.5, beta2=1.25, use_velocity_estimate=True, lockstep=True,
+                            **_MOTOR_NOMINAL),
+         'reference': {'reference_type': 'sine', 'amplitude': 100.0, 'frequency': 0.5,
+                       'rate_hz': 1000.0, 'lockstep': True}},
+        10.0, figures={'tracking_errors': 8, 'estimate': 9, 'input': 10}),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """Return a scenario by name (ValueError lists the known ones)."""
+    if name not in SCENARIOS:
+        raise ValueError(f'unknown scenario {name!r}; known: {", ".join(SCENARIOS)}')
+    return SCENARIOS[name]
+
+
+def check_period(node_params: dict):
+    """Sample period of a parameter set in ns (validates the plant parameters)."""
+    return period_ns(P.check_types('plant', node_params['plant'])['rate_hz'])

@@ -1,0 +1,258 @@
+"""
+Sampled-data simulator: the oracle the ROS graph is checked against.
+
+At each sample t_k = k dt (integer nanoseconds) the loop does, in this order, exactly what
+the nodes do one message at a time:
+
+1. the sensor measures the true state x_k (plant node),
+2. the true lumped disturbance d(x_k, u_{k-1}, t_k) (32) is evaluated (plant node),
+3. the reference gives (x1d, ..., x1d^(n)) at t_k (reference node),
+4. the observer integrates over (t_{k-1}, t_k] with u_{k-1} held and returns d_hat_k
+   (observer node),
+5. the controller computes u_k from the measured state (or the ESO's state estimate, C3),
+   the reference and d_hat_k (controller node); an open-loop run uses u_k = u(t_k),
+6. the plant saturates u_k and integrates to t_{k+1} with RK4 substeps (plant node).
+
+``substeps = 1`` with dt equal to the integration step is the paper's idealised simulation.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from dataclasses import field
+from pathlib import Path
+
+import numpy as np
+
+from ftdob_ros.core.plant import Encoder
+from ftdob_ros.core.plant import Plant
+from ftdob_ros.core.timebase import seconds
+
+
+class SimulationError(RuntimeError):
+    """A simulation produced non-finite values or could not run."""
+
+
+@dataclass
+class SimResult:
+    """
+    Sampled trajectories of one run; row k is sample t_k.
+
+    Attributes
+    ----------
+    t_ns : ndarray (N,) int64
+        Sample times [ns].
+    x : ndarray (N, n)
+        True plant state [rad, rad/s, ...].
+    y : ndarray (N, n)
+        Measured state (what JointState carries).
+    effort : ndarray (N,)
+        Input applied over (t_{k-1}, t_k] [V] (JointState.effort of sample k).
+    u_cmd : ndarray (N,)
+        Command computed at t_k [V] (/joint_commands).
+    u : ndarray (N,)
+        Command after the plant's saturation, applied over [t_k, t_{k+1}) [V].
+    d : ndarray (N,)
+        True lumped disturbance at t_k [rad/s^2] (/true_disturbance).
+    d_hat : ndarray (N,)
+        Estimate at t_k [rad/s^2] (/disturbance_estimate).
+    ref : ndarray (N, n + 1) or None
+        x1d and its derivatives at t_k (/reference); None for open-loop runs.
+    x_hat : ndarray (N, n) or None
+        The observer's state estimate (ESO) at t_k.
+    meta : dict
+        Scenario, observer type, gains, dt and so on.
+    """
+
+    t_ns: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    effort: np.ndarray
+    u_cmd: np.ndarray
+    u: np.ndarray
+    d: np.ndarray
+    d_hat: np.ndarray
+    ref: np.ndarray | None = None
+    x_hat: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times [s]."""
+        return np.array([seconds(int(v)) for v in self.t_ns])
+
+    @property
+    def e(self) -> np.ndarray | None:
+        """Tracking error y1 - x1d [rad] (measured position, as in an experiment)."""
+        if self.ref is None:
+            return None
+        return self.y[:, 0] - self.ref[:, 0]
+
+    @property
+    def est_error(self) -> np.ndarray:
+        """Estimation error d_hat - d [rad/s^2]."""
+        return self.d_hat - self.d
+
+    def columns(self) -> dict:
+        """Flat named columns (the CSV layout)."""
+        cols = {'t': self.t}
+        n = self.x.shape[1]
+        for i in range(n):
+            cols[f'x{i + 1}'] = self.x[:, i]
+        for i in range(n):
+            cols[f'y{i + 1}'] = self.y[:, i]
+        cols.update({'effort': self.effort, 'u_cmd': self.u_cmd, 'u': self.u, 'd': self.d,
+                     'd_hat': self.d_hat})
+        if self.ref is not None:
+            for i in range(self.ref.shape[1]):
+                cols[f'x1d_{i}'] = self.ref[:, i]
+            cols['e'] = self.e
+        if self.x_hat is not None:
+            for i in range(self.x_hat.shape[1]):
+                cols[f'x{i + 1}_hat'] = self.x_hat[:, i]
+        return cols
+
+    def save(self, path) -> Path:
+        """Write to ``.npz`` (lossless, reloadable) or ``.csv`` (a header row of names)."""
+        path = Path(path)
+        if path.suffix == '.npz':
+            arrays = {'t_ns': self.t_ns, 'x': self.x, 'y': self.y, 'effort': self.effort,
+                      'u_cmd': self.u_cmd, 'u': self.u, 'd': self.d, 'd_hat': self.d_hat,
+                      'meta': np.array(json.dumps(self.meta))}
+            if self.ref is not None:
+                arrays['ref'] = self.ref
+            if self.x_hat is not None:
+                arrays['x_hat'] = self.x_hat
+            np.savez(path, **arrays)
+        elif path.suffix == '.csv':
+            cols = self.columns()
+            with path.open('w', newline='') as fh:
+                writer = csv.writer(fh)
+                writer.writerow(list(cols))
+                for row in zip(*cols.values()):
+                    writer.writerow([repr(float(v)) for v in row])
+        else:
+            raise ValueError(f'output must end in .npz or .csv, got {path.name!r}')
+        return path
+
+    @classmethod
+    def load(cls, path) -> SimResult:
+        """Read a result written by :meth:`save` as ``.npz``."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                keys = set(data.files)
+                need = {'t_ns', 'x', 'y', 'effort', 'u_cmd', 'u', 'd', 'd_hat'}
+                if not need <= keys:
+                    raise ValueError(f'{path} is not an ftdob sim result (missing '
+                                     f'{", ".join(sorted(need - keys))})')
+                return cls(t_ns=data['t_ns'], x=data['x'], y=data['y'], effort=data['effort'],
+                           u_cmd=data['u_cmd'], u=data['u'], d=data['d'], d_hat=data['d_hat'],
+                           ref=data['ref'] if 'ref' in keys else None,
+                           x_hat=data['x_hat'] if 'x_hat' in keys else None,
+                           meta=json.loads(str(data['meta'])) if 'meta' in keys else {})
+        except (OSError, EOFError) as err:
+            raise ValueError(f'cannot read {path}: {err}') from err
+
+
+def state_estimate(y, observer):
+    """
+    The state the observer publishes on /state_estimate: its own estimate (ESO), with the
+    measured position; observers without a state estimate pass the measurement through.
+    """
+    x_hat = observer.state_estimate
+    if x_hat is None:
+        return tuple(y)
+    return (y[0],) + tuple(x_hat[1:])
+
+
+def control_state(y, observer, use_state_estimate: bool):
+    """State the controller uses: measured, or the observer's state estimate (C3)."""
+    return state_estimate(y, observer) if use_state_estimate else y
+
+
+def run(*, plant: Plant, nominal, observer, dt_ns: int, steps: int, controller=None,
+        reference=None, open_loop=None, sensor: Encoder | None = None,
+        use_state_estimate: bool = False, meta: dict | None = None) -> SimResult:
+    """
+    Simulate ``steps`` samples of dt_ns nanoseconds; see the module docstring for the order.
+
+    Parameters
+    ----------
+    plant : Plant
+        The actual plant (state is used and advanced).
+    nominal : model
+        Nominal model for the lumped disturbance (32) (evaluation only).
+    observer : Observer
+    dt_ns : int
+        Sample period [ns].
+    steps : int
+        Number of samples.
+    controller : Backstepping, optional
+        Closed loop; needs ``reference``.
+    reference : Reference, optional
+    open_loop : Profile, optional
+        Open-loop input u(t) [V] when there is no controller.
+    sensor : Encoder, optional
+        Measurement model; ideal if None.
+    use_state_estimate : bool
+        Controller uses the observer's velocity estimate (C3).
+    """
+    if (controller is None) == (open_loop is None):
+        raise ValueError('give exactly one of controller (closed loop) or open_loop (input)')
+    if controller is not None:
+        if reference is None:
+            raise ValueError('a closed loop needs a reference')
+        reference.check_order(controller.n)
+    if not isinstance(dt_ns, int) or dt_ns <= 0:
+        raise ValueError(f'dt_ns must be a positive integer, got {dt_ns!r}')
+    if not isinstance(steps, int) or steps < 1:
+        raise ValueError(f'steps must be a positive integer, got {steps!r}')
+    sensor = sensor if sensor is not None else Encoder(0)
+    n = plant.n
+    dt = seconds(dt_ns)
+    rows_x, rows_y, rows_eff, rows_cmd, rows_u, rows_d, rows_dh = [], [], [], [], [], [], []
+    rows_r, rows_xh = [], []
+    effort = 0.0
+    has_xh = observer.state_estimate is not None
+    for k in range(steps):
+        t_ns = k * dt_ns
+        t = seconds(t_ns)
+        x = plant.x
+        y = sensor.measure(x, dt)                                   # 1
+        d = plant.lumped_disturbance(x, effort, t, nominal)         # 2, (32)
+        d_hat = observer.update(y, effort, dt)                      # 4
+        if controller is not None:
+            r = reference.evaluate(t, n)                            # 3
+            u_cmd = controller.command(control_state(y, observer, use_state_estimate),
+                                       r, d_hat)                    # 5
+            rows_r.append(r)
+        else:
+            u_cmd = open_loop(t)                                    # 5 (open loop)
+        u = plant.saturate(u_cmd)
+        if not (math.isfinite(u) and math.isfinite(d_hat)):
+            raise SimulationError(f'non-finite input or estimate at t = {t} s '
+                                  f'(u = {u}, d_hat = {d_hat})')
+        rows_x.append(x)
+        rows_y.append(y)
+        rows_eff.append(effort)
+        rows_cmd.append(u_cmd)
+        rows_u.append(u)
+        rows_d.append(d)
+        rows_dh.append(d_hat)
+        if has_xh:
+            rows_xh.append(observer.state_estimate)
+        plant.step(u, t_ns, dt_ns)                                  # 6
+        effort = u
+    return SimResult(
+        t_ns=np.arange(steps, dtype=np.int64) * dt_ns,
+        x=np.array(rows_x, dtype=float), y=np.array(rows_y, dtype=float),
+        effort=np.array(rows_eff, dtype=float), u_cmd=np.array(rows_cmd, dtype=float),
+        u=np.array(rows_u, dtype=float), d=np.array(rows_d, dtype=float),
+        d_hat=np.array(rows_dh, dtype=float),
+        ref=np.array(rows_r, dtype=float) if rows_r else None,
+        x_hat=np.array(rows_xh, dtype=float) if rows_xh else None,
+        meta=dict(meta or {}))

@@ -1,0 +1,48 @@
+"""
+Time as integer nanoseconds, converted to seconds in exactly one place.
+
+The offline simulator and the ROS nodes both keep time as integer nanoseconds (the
+resolution of ``builtin_interfaces/Time``) and convert with :func:`seconds`, so both sides
+compute bit-identical sample times and step lengths.
+"""
+
+from __future__ import annotations
+
+NS_PER_S = 1_000_000_000
+
+
+def seconds(ns: int) -> float:
+    """Convert integer nanoseconds to float seconds (the one conversion used everywhere)."""
+    return ns / NS_PER_S
+
+
+def to_ns(t_s: float) -> int:
+    """Convert seconds to the nearest integer nanoseconds."""
+    return int(round(t_s * NS_PER_S))
+
+
+def period_ns(rate_hz: float) -> int:
+    """Sample period of ``rate_hz`` in integer nanoseconds.
+
+    Raises
+    ------
+    ValueError
+        If the rate is not positive or gives a period below 1 ns.
+    """
+    if not rate_hz > 0.0:
+        raise ValueError(f'rate_hz must be > 0, got {rate_hz!r}')
+    ns = int(round(NS_PER_S / rate_hz))
+    if ns < 1:
+        raise ValueError(f'rate_hz={rate_hz!r} gives a period below 1 ns')
+    return ns
+
+
+def stamp_to_ns(sec: int, nanosec: int) -> int:
+    """Combine a ROS stamp's sec and nanosec fields into integer nanoseconds."""
+    return int(sec) * NS_PER_S + int(nanosec)
+
+
+def ns_to_stamp(ns: int) -> tuple[int, int]:
+    """Split integer nanoseconds into (sec, nanosec) of a ROS stamp."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return sec, nanosec

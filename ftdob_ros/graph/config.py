@@ -1,0 +1,108 @@
+"""
+ROS 2 parameter files (``node_name: ros__parameters: {...}``) read and written without ROS.
+
+Nested keys are flattened with dots, as rclpy does (``motor: {J: 0.05}`` is ``motor.J``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from ftdob_ros.core import params as P
+
+
+class ConfigError(ValueError):
+    """A parameter file cannot be read or does not describe the graph."""
+
+
+def _flatten(d: dict, prefix: str = '') -> dict:
+    out = {}
+    for key, value in d.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(_flatten(value, f'{name}.'))
+        else:
+            out[name] = value
+    return out
+
+
+def _nest(flat: dict) -> dict:
+    out: dict = {}
+    for name, value in flat.items():
+        parts = name.split('.')
+        node = out
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return out
+
+
+def load_params_file(path) -> dict:
+    """
+    Read a params YAML into {node: {flat parameter: value}}.
+
+    Node keys may be ``plant`` or ``/plant`` (or ``/**`` for all nodes, merged first).
+    Every node's parameters are checked against its specs.
+
+    Raises
+    ------
+    ConfigError
+        Missing file, bad YAML, or unknown/invalid parameters (the message names them).
+    """
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ConfigError(f'cannot read {path}: {err.strerror}') from err
+    except yaml.YAMLError as err:
+        raise ConfigError(f'{path} is not valid YAML: {err}') from err
+    if not isinstance(data, dict):
+        raise ConfigError(f'{path}: expected node_name: ros__parameters: ... mappings')
+    common = {}
+    nodes = {}
+    for key, body in data.items():
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
+            raise ConfigError(f'{path}: entry {key!r} has no ros__parameters')
+        flat = _flatten(body['ros__parameters'] or {})
+        name = str(key).lstrip('/')
+        if name in ('**', '*'):
+            common.update(flat)
+        else:
+            nodes[name] = flat
+    out = {}
+    for name in P.NODE_NAMES:
+        if name in nodes or common:
+            merged = {k: v for k, v in common.items() if k in P.spec_map(name)
+                      or k == 'use_sim_time'}
+            merged.update(nodes.get(name, {}))
+            try:
+                P.check_types(name, merged)
+            except ValueError as err:
+                raise ConfigError(f'{path}: node {name}: {err}') from err
+            out[name] = {k: v for k, v in merged.items() if k != 'use_sim_time'}
+    for name in nodes:
+        if name not in P.NODE_NAMES and name != 'recorder':
+            raise ConfigError(f'{path}: unknown node {name!r} (nodes: '
+                              f'{", ".join(P.NODE_NAMES)}, recorder)')
+    if 'recorder' in nodes:
+        out['recorder'] = nodes['recorder']
+    for needed in ('plant', 'observer'):
+        if needed not in out:
+            raise ConfigError(f'{path}: no parameters for node {needed!r}')
+    return out
+
+
+def dump_params(node_params: dict, *, header: str = '') -> str:
+    """YAML text of {node: flat params}; floats keep full precision (repr round-trips)."""
+    doc = {}
+    for name, flat in node_params.items():
+        body = dict(flat)
+        if 'lockstep' in body and name in P.NODE_NAMES:
+            body['use_sim_time'] = bool(body['lockstep'])
+        doc[name] = {'ros__parameters': _nest(dict(sorted(body.items())))}
+    text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=False, width=99)
+    if header:
+        text = ''.join(f'# {line}\n' if line else '#\n' for line in header.splitlines()) + text
+    return text
