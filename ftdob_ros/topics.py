@@ -1,0 +1,46 @@
+"""
+The names of the ROS graph: topics, message types and bag metadata keys (the contract).
+
+Plain data, no rclpy: the nodes, the recorder, the bag reader and the launch file share it.
+Names are added, never renamed.
+"""
+
+from __future__ import annotations
+
+JOINT_STATES = '/joint_states'
+JOINT_COMMANDS = '/joint_commands'
+REFERENCE = '/reference'
+DISTURBANCE_ESTIMATE = '/disturbance_estimate'
+TRUE_DISTURBANCE = '/true_disturbance'
+STATE_ESTIMATE = '/state_estimate'
+CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
+PARAMETER_EVENTS = '/parameter_events'
+
+# topic -> message type, in the rosbag2 spelling ('pkg/msg/Type')
+MSG_TYPES = {
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    JOINT_COMMANDS: 'sensor_msgs/msg/JointState',
+    REFERENCE: 'trajectory_msgs/msg/JointTrajectory',
+    DISTURBANCE_ESTIMATE: 'geometry_msgs/msg/AccelStamped',
+    TRUE_DISTURBANCE: 'geometry_msgs/msg/AccelStamped',
+    STATE_ESTIMATE: 'sensor_msgs/msg/JointState',
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+    PARAMETER_EVENTS: 'rcl_interfaces/msg/ParameterEvent',
+}
+
+# what the recorder records unless told otherwise
+RECORDED = (JOINT_STATES, JOINT_COMMANDS, REFERENCE, DISTURBANCE_ESTIMATE, TRUE_DISTURBANCE)
+
+# the node names (and executables) of the graph, in the order bringup starts them
+NODES = ('recorder', 'reference', 'observer', 'controller', 'plant')
+EXECUTABLES = ('plant', 'observer', 'controller', 'reference', 'recorder')
+
+# custom metadata of a recorded bag (metadata.yaml custom_data, all values are strings)
+META_OBSERVER_TYPE = 'ftdob.observer_type'       # observer_type at the start of the run
+META_RUN_CONFIG = 'ftdob.run_config'             # JSON: {scenario, lockstep, parameters: ...}
+META_PARAMETERS = 'ftdob.parameters'             # JSON: {node: {param: value}} at the end
+META_PERIOD = 'ftdob.reference_period_s'         # reference period [s], if periodic
+META_OBSERVER_CHANGES = 'ftdob.observer_changes'  # JSON: [[t_ns, observer_type], ...]
+SIDECAR = 'ftdob_recording.json'                 # the same data, written when recording starts
