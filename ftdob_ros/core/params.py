@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ftdob_ros import topics
 from ftdob_ros.core import models
 from ftdob_ros.core import observers as obs
 from ftdob_ros.core import references as refs
@@ -113,6 +114,8 @@ PLANT = COMMON + (
     _p('lockstep_timeout_s', 2.0, 'Lockstep: wait this long for the command of a sample '
        'before reporting and re-sending the state (the plant holds, never advances)', 's',
        1e-3, 3600.0),
+    _p('duration_s', 0.0, 'Stop advancing after this much plant time and report the run '
+       'complete (0: run until stopped)', 's', 0.0, BIG, read_only=True),
     _p('stats_file', '', 'If set, write timing statistics (late commands, latency) as JSON '
        'to this path at shutdown', read_only=True),
 ) + NOMINAL
@@ -164,8 +167,21 @@ REFERENCE = COMMON + (
     _p('chirp_duration', 10.0, 'Sweep time of the chirp from frequency to f1', 's', 1e-9, BIG),
 )
 
+RECORDER = COMMON + (
+    _p('output', '', 'Bag directory to create (must not exist); empty: bag_<date>_<time> in '
+       'the working directory', read_only=True),
+    _p('storage', 'mcap', 'rosbag2 storage format', choices=('mcap', 'sqlite3'),
+       read_only=True),
+    _p('topics', list(topics.RECORDED), 'Topics to record (each is subscribed once a '
+       'publisher appears, with QoS compatible with its publishers)', read_only=True),
+    _p('flush_period_s', 0.5, 'Make recorded data durable this often (a killed recorder loses '
+       'at most this much)', 's', 0.01, 3600.0, read_only=True),
+    _p('run_config', '', 'JSON of the run\'s configuration (scenario, parameters), stored in '
+       'the bag\'s custom metadata; ftdob bringup fills it in', read_only=True),
+)
+
 SPECS = {'plant': PLANT, 'observer': OBSERVER, 'controller': CONTROLLER,
-         'reference': REFERENCE}
+         'reference': REFERENCE, 'recorder': RECORDER}
 
 
 def defaults(node: str) -> dict:
@@ -202,6 +218,11 @@ def check_types(node: str, params: dict) -> dict:
             value = float(value)
         if kind is int and isinstance(value, float) and value.is_integer():
             value = int(value)
+        if kind is list:
+            if not isinstance(value, (list, tuple)) or not all(isinstance(v, str)
+                                                               for v in value):
+                raise ValueError(f'{name} must be a list of strings, got {value!r}')
+            value = list(value)
         if type(value) is not kind:
             raise ValueError(f'{name} must be {kind.__name__}, got {value!r}')
         if kind in (int, float):
@@ -298,8 +319,24 @@ def build_reference(params: dict) -> refs.Reference:
     return refs.Constant(p['offset'])
 
 
+def build_recorder(params: dict) -> dict:
+    """Checked recorder parameters (the recorder has no core object)."""
+    p = check_types('recorder', params)
+    for t in p['topics']:
+        if not t.startswith('/'):
+            raise ValueError(f'topics must be absolute names such as /joint_states, got {t!r}')
+    if p['run_config']:
+        import json
+        try:
+            json.loads(p['run_config'])
+        except ValueError as err:
+            raise ValueError(f'run_config must be JSON: {err}') from err
+    return p
+
+
 BUILDERS = {'plant': build_plant, 'observer': build_observer,
-            'controller': build_controller, 'reference': build_reference}
+            'controller': build_controller, 'reference': build_reference,
+            'recorder': build_recorder}
 
 
 def reference_period(params: dict) -> float | None:

@@ -43,8 +43,9 @@ _SIM_GAINS = {'ftdob.r1': 125.0, 'ftdob.r2': 100.0, 'ftdob.c': 5.0, 'ldob.k': 12
               'eso.w': 125.0}
 
 # Section 5.2: the nominal DC motor model (36): theta = (Kt/J, B/J, tau_c/J)
-_MOTOR_NOMINAL = {'nominal.theta1': 0.15 / 0.05, 'nominal.theta2': 0.18 / 0.05,
-                  'nominal.theta3': 0.1 / 0.05, 'nominal.coulomb': 'tanh',
+# Kt = 0.15 N m/V, J = 0.05 kg m^2, B = 0.18 N m s/rad, tau_c = 0.1 N m
+_MOTOR_NOMINAL = {'nominal.theta1': 3.0, 'nominal.theta2': 3.6, 'nominal.theta3': 2.0,
+                  'nominal.coulomb': 'tanh',
                   'nominal.coulomb_slope': 500.0}
 
 # The simulated motor is not the identified model. Each difference has a physical cause,
@@ -54,11 +55,11 @@ _MOTOR_NOMINAL = {'nominal.theta1': 0.15 / 0.05, 'nominal.theta2': 0.18 / 0.05,
 DC_MOTOR_MISMATCH = {
     'motor.Kt': 0.15,
     # inertia 10 % above the identified value: coupling and encoder hub left out
-    'motor.J': 1.1 * 0.05,
+    'motor.J': 0.055,
     # viscous friction 20 % above: bearing grease and brush friction vary with temperature
-    'motor.B': 1.2 * 0.18,
+    'motor.B': 0.216,
     # Coulomb friction 20 % above and a sharp (sign-like) characteristic, not tanh(500 x2)
-    'motor.tau_c': 1.2 * 0.1,
+    'motor.tau_c': 0.12,
     'coulomb': 'sign',
 }
 # a load torque [N m]: a 0.1 N m load engaged at t = 5 s plus bearing/brush torque noise
@@ -203,7 +204,7 @@ SCENARIOS = {
         4.0, figures={'estimation_errors': 4, 'tracking_errors': 5}),
     'dc_motor': Scenario(
         'dc_motor', 'Section 5.2 in simulation: DC motor (36), 1 kHz, encoder, mismatch',
-        {'plant': dict({'model': 'dc_motor', 'rate_hz': 1000.0, 'substeps': 2,
+        {'plant': dict({'model': 'dc_motor', 'rate_hz': 1000.0, 'substeps': 1,
                         'encoder_counts_per_rev': 20000, 'load_torque': DC_MOTOR_LOAD,
                         'lockstep': True},
                        **DC_MOTOR_MISMATCH, **_MOTOR_NOMINAL),

@@ -106,3 +106,33 @@ def dump_params(node_params: dict, *, header: str = '') -> str:
     if header:
         text = ''.join(f'# {line}\n' if line else '#\n' for line in header.splitlines()) + text
     return text
+
+
+CONFIG_FILES = {'dc_motor': 'dc_motor.yaml', 'sim_closed': 'paper_simulation.yaml'}
+
+
+def scenario_node_params(name: str, observer: str = 'ftdob') -> dict:
+    """{node: flat params} that config/<file>.yaml holds for a scenario (with duration)."""
+    from ftdob_ros.core.scenarios import get_scenario
+
+    sc = get_scenario(name)
+    if not sc.closed_loop:
+        raise ConfigError(f'{name} is an open-loop scenario: the graph runs closed loops')
+    out = sc.node_params(observer)
+    out['plant']['duration_s'] = sc.duration_s
+    for node in out.values():
+        node.setdefault('lockstep', True)
+    return out
+
+
+def scenario_yaml(name: str) -> str:
+    """The text of config/<file>.yaml for a scenario (what `ftdob sim` computes offline)."""
+    from ftdob_ros.core.scenarios import get_scenario
+
+    sc = get_scenario(name)
+    header = (f'{name}: {sc.title}\n'
+              f'Generated from ftdob_ros.core.scenarios (test_config checks they agree).\n'
+              f'A lockstep run of the graph with this file reproduces `ftdob sim {name}`.\n'
+              f'Use: ros2 run ftdob_ros <node> --ros-args --params-file config/'
+              f'{CONFIG_FILES[name]}')
+    return dump_params(scenario_node_params(name), header=header)

@@ -1,0 +1,147 @@
+"""
+``ftdob analyze``: the comparison table (and figures) of recorded bags and sim results.
+
+Every input, a rosbag2 bag or an ``ftdob sim --out`` result (``.npz``), becomes a
+:class:`~ftdob_ros.analysis.series.RunSeries` and goes through the one analysis path,
+:func:`ftdob_ros.analysis.series.analyze`, so a bag of a lockstep graph run and the offline
+simulation of the same configuration give the same row.
+"""
+
+from __future__ import annotations
+
+import sys
+import zipfile
+from collections import Counter
+from pathlib import Path
+
+from ftdob_ros.analysis import tables
+from ftdob_ros.analysis.series import analyze
+from ftdob_ros.analysis.series import from_sim
+from ftdob_ros.analysis.series import RunSeries
+from ftdob_ros.bag.reader import BagError
+from ftdob_ros.bag.reader import read_run
+from ftdob_ros.core.metrics import MetricsError
+from ftdob_ros.core.simulator import SimResult
+
+PROG = 'ftdob analyze'
+
+
+class AnalyzeError(Exception):
+    """One input cannot be analysed (the message names the input and the reason)."""
+
+
+def load_series(path) -> RunSeries:
+    """
+    The RunSeries of one input: an ``.npz`` sim result, or a bag (directory, .mcap, .db3).
+
+    Raises
+    ------
+    AnalyzeError
+        If the input does not exist or cannot be read as a run.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise AnalyzeError(f'{path} does not exist')
+    try:
+        if path.suffix == '.npz' and path.is_file():
+            series = from_sim(SimResult.load(path))
+            series.meta.setdefault('source', str(path))
+            return series
+        return read_run(path)
+    except BagError as err:
+        raise AnalyzeError(str(err)) from err
+    except (ValueError, KeyError, OSError, EOFError, zipfile.BadZipFile) as err:
+        raise AnalyzeError(f'cannot read {path}: {err}') from err
+
+
+def _labels(series: list[RunSeries], paths: list[Path]) -> list[str]:
+    """Row labels: the run's label, with the file/directory name where labels repeat."""
+    labels = [s.label for s in series]
+    counts = Counter(labels)
+    labels = [f'{lab} ({p.name})' if counts[lab] > 1 else lab for lab, p in zip(labels, paths)]
+    counts = Counter(labels)
+    labels = [f'{s.label} ({p})' if counts[lab] > 1 else lab
+              for lab, s, p in zip(labels, series, paths)]
+    counts, seen = Counter(labels), Counter()
+    out = []
+    for lab in labels:
+        seen[lab] += 1
+        out.append(f'{lab} #{seen[lab]}' if counts[lab] > 1 else lab)
+    return out
+
+
+def _error(text: str) -> None:
+    print(f'{PROG}: {text}', file=sys.stderr)
+
+
+def main_analyze(args) -> int:
+    """
+    Run ``ftdob analyze``; returns the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``paths``, ``cycles``, ``period``, ``plot``, ``format`` and ``est_start`` as the
+        ``analyze`` subcommand of :mod:`ftdob_ros.cli` defines them.
+
+    Returns
+    -------
+    int
+        0 if every input was analysed, 1 if only some were (the others are reported on
+        stderr), 2 if none was or the options are invalid.
+    """
+    if not isinstance(args.cycles, int) or args.cycles < 1:
+        _error(f'--cycles must be a positive integer, got {args.cycles!r}')
+        return 2
+    good: list[tuple[Path, RunSeries, dict]] = []
+    failed = 0
+    for text in args.paths:
+        path = Path(text)
+        try:
+            series = load_series(path)
+            metrics = analyze(series, cycles=args.cycles, period=args.period,
+                              est_start_s=args.est_start)
+        except AnalyzeError as err:
+            _error(str(err))
+            failed += 1
+            continue
+        except MetricsError as err:
+            _error(f'{path}: {err}')
+            failed += 1
+            continue
+        except Exception as err:  # noqa: B902  one bad input must not hide the others
+            _error(f'{path}: cannot analyse ({type(err).__name__}: {err})')
+            failed += 1
+            continue
+        good.append((path, series, metrics))
+    if not good:
+        return 2
+
+    labels = _labels([s for _, s, _ in good], [p for p, _, _ in good])
+    for label, (_, series, _) in zip(labels, good):
+        series.label = label
+    machine = args.format in ('csv', 'json')
+    notes = [(label, note) for label, (_, _, m) in zip(labels, good) for note in m['notes']]
+    # JSON keeps the notes in each run's entry; the tables print them below
+    rows = [(label, m if args.format == 'json' else
+             {k: v for k, v in m.items() if k != 'notes'})
+            for label, (_, _, m) in zip(labels, good)]
+    title = f'Table 1 over the last {args.cycles} reference period(s)'
+    print(tables.render(rows, args.format, title=title))
+    if args.format != 'json':
+        for label, note in notes:
+            print(f'note: {label}: {note}', file=sys.stderr if machine else sys.stdout)
+
+    if args.plot:
+        from ftdob_ros.analysis import figures  # matplotlib only when asked for
+
+        try:
+            made = figures.standard_set([s for _, s, _ in good], args.plot)
+        except (OSError, ValueError) as err:
+            _error(f'cannot write the figures to {args.plot}: {err}')
+            return 2
+        out = sys.stderr if machine else sys.stdout
+        print(f'figures written to {Path(args.plot).resolve()}:', file=out)
+        for p in made:
+            print(f'  {Path(p).name}', file=out)
+    return 1 if failed else 0

@@ -1,0 +1,431 @@
+"""
+``ftdob bringup``: the graph of DESIGN.md, one OS process per node (or, with --compose, all
+nodes in this process on one executor), from one params file.
+
+It runs for the duration (plant time: sim time in lockstep), stops every node with SIGINT,
+prints a summary (samples, rate, Me, mu_e, sigma_e), a line whenever a node's diagnostic
+status changes, and exits non-zero if any node failed or did not stop.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from ftdob_ros import topics
+from ftdob_ros.core import metrics as M
+from ftdob_ros.core import params as P
+from ftdob_ros.graph import config
+from ftdob_ros.graph import launcher
+
+
+class BringupError(ValueError):
+    """The graph could not be brought up as asked."""
+
+
+def apply_overrides(node_params: dict, *, observer=None, lockstep=None, duration=None,
+                    sets=()) -> dict:
+    """Apply the command-line overrides; every node is re-checked against its specs."""
+    out = {k: dict(v) for k, v in node_params.items()}
+    for name in ('plant', 'observer', 'controller', 'reference'):
+        if name not in out:
+            raise BringupError(f'the params file has no parameters for node {name!r}: the '
+                               f'graph needs plant, reference, observer and controller')
+    if observer is not None:
+        out['observer']['observer_type'] = observer
+    if lockstep is not None:
+        for name in out:
+            out[name]['lockstep'] = bool(lockstep)
+    if duration is not None:
+        out['plant']['duration_s'] = float(duration)
+    for item in sets:
+        key, sep, text = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not sep or not dot or node not in out:
+            raise BringupError(f'--set {item!r}: expected NODE.PARAM=VALUE with NODE one of '
+                               f'{", ".join(out)}')
+        out[node][param] = yaml.safe_load(text)
+    for name, p in out.items():
+        try:
+            P.check_types(name, p)
+            P.BUILDERS[name](p)
+        except ValueError as err:
+            raise BringupError(f'node {name}: {err}') from err
+    return out
+
+
+def run_config(node_params: dict, *, params_file=None, scenario=None) -> dict:
+    """The configuration the recorder stores in the bag."""
+    return {'scenario': scenario, 'params_file': str(params_file) if params_file else None,
+            'lockstep': bool(node_params['plant'].get('lockstep', False)),
+            'parameters': node_params}
+
+
+class Monitor:
+    """
+    The bringup's own node: follows /diagnostics (status changes, plant completion) and,
+    without a recorder, /joint_states and /reference for the summary.
+    """
+
+    def __init__(self, context, *, collect: bool, say=print):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy
+        from rclpy.qos import QoSProfile
+        from rclpy.qos import ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        from ftdob_ros.nodes import qos
+
+        self.node = Node('ftdob_bringup', context=context)
+        self.say = say
+        self.levels = {}
+        self.complete = None
+        self.plant_status = {}
+        self.states = []
+        self.refs = {}
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
+                                      qos.DIAGNOSTICS)
+        if collect:
+            keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                  reliability=ReliabilityPolicy.RELIABLE)
+            self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_state,
+                                          keep_all)
+            self.node.create_subscription(JointTrajectory, topics.REFERENCE, self._on_ref,
+                                          keep_all)
+
+    def _on_diag(self, msg):
+        for st in msg.status:
+            level = int.from_bytes(st.level, 'little') if isinstance(st.level, bytes) \
+                else int(st.level)
+            values = {kv.key: kv.value for kv in st.values}
+            if st.name == 'plant':
+                self.plant_status = values
+                if st.message.startswith('complete'):
+                    self.complete = st.message
+            old = self.levels.get(st.name)
+            if old != (level, st.message):
+                names = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+                self.say(f'status {st.name}: {names.get(level, level)} {st.message}')
+                self.levels[st.name] = (level, st.message)
+
+    def _on_state(self, msg):
+        s = msg.header.stamp
+        if msg.position:
+            self.states.append((s.sec * 1_000_000_000 + s.nanosec, msg.position[0]))
+
+    def _on_ref(self, msg):
+        s = msg.header.stamp
+        if msg.points and msg.points[0].positions:
+            p = msg.points[0]
+            self.refs[s.sec * 1_000_000_000 + s.nanosec] = (
+                p.positions[0], p.velocities[0] if p.velocities else 0.0,
+                p.accelerations[0] if p.accelerations else 0.0)
+
+    def tracking(self):
+        """(t [s], e [rad]) from what was collected (reference advanced to state stamps)."""
+        import numpy as np
+
+        if not self.states or not self.refs:
+            return None
+        states = dict(self.states)  # a re-sent state keeps its last value
+        ref_stamps = np.array(sorted(self.refs))
+        t, e = [], []
+        for stamp in sorted(states):
+            i = np.searchsorted(ref_stamps, stamp, side='right') - 1
+            if i < 0:
+                continue
+            rs = int(ref_stamps[i])
+            r0, r1, r2 = self.refs[rs]
+            h = (stamp - rs) * 1e-9
+            t.append(stamp * 1e-9)
+            e.append(states[stamp] - (r0 + r1 * h + 0.5 * r2 * h * h))
+        return np.array(t), np.array(e)
+
+
+def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
+    """The summary: samples, rate achieved, Me, mu_e, sigma_e."""
+    lines = []
+    period = P.reference_period(node_params['reference'])
+    samples = None
+    t = e = None
+    if bag is not None:
+        from ftdob_ros.bag.reader import read_run
+        try:
+            run = read_run(bag)
+            t, e = run.t, run.e
+            samples = int(run.t_ns.size)
+        except Exception as err:  # noqa: BLE001 - the summary must not hide the run's result
+            lines.append(f'summary: cannot read the bag {bag}: {err}')
+    elif monitor is not None:
+        got = monitor.tracking()
+        if got is not None:
+            t, e = got
+            t = t - t[0]
+            samples = int(t.size)
+    if stats:
+        samples = stats.get('samples', samples)
+    lines.append(f'samples: {samples}   wall time: {wall_s:.2f} s')
+    if stats and stats.get('steps_per_s'):
+        lines.append(f'rate achieved: {stats["steps_per_s"]:.0f} steps/s (lockstep)')
+    elif samples:
+        lines.append(f'rate achieved: {samples / wall_s:.0f} samples/s')
+    if stats and stats.get('late_fraction') is not None:
+        lines.append(f'late commands: {100 * stats["late_fraction"]:.2f} %   latency p50 '
+                     f'{stats["latency_p50_ms"]:.3f} ms, p99 {stats["latency_p99_ms"]:.3f} ms')
+    if t is not None and e is not None and period and e is not None and len(e) > 1:
+        try:
+            m = M.table1(t, e, period, 2)
+            lines.append(f'Me = {m["max_abs_error"]:.6g} rad   mu_e = {m["mean_abs_error"]:.6g} '
+                         f'rad   sigma_e = {m["std_error"]:.6g} rad   (last 2 periods)')
+        except M.MetricsError as err:
+            lines.append(f'Table 1 not available: {err}')
+    return lines
+
+
+def _write_params(node_params, directory) -> Path:
+    path = Path(directory) / 'params.yaml'
+    path.write_text(config.dump_params(node_params))
+    return path
+
+
+def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', compose=False,
+            domain_id=None, params_file=None, quiet=False, say=print, timeout_s=None,
+            scenario=None, collect=True) -> dict:
+    """
+    Run the graph; returns {'code', 'summary', 'stats', 'bag', 'wall_s', 'nodes': {name:
+    exit code}}. ``duration`` is already in node_params (plant.duration_s) unless given.
+    """
+    if duration is not None:
+        node_params = apply_overrides(node_params, duration=duration)
+    lockstep = bool(node_params['plant'].get('lockstep', False))
+    d = node_params['plant'].get('duration_s', 0.0)
+    if not d and timeout_s is None:
+        say('no duration: running until Ctrl-C')
+    domain = domain_id if domain_id is not None else launcher.private_domain_id()
+    tmp = tempfile.TemporaryDirectory(prefix='ftdob_bringup_')
+    stats_file = Path(tmp.name) / 'plant_stats.json'
+    node_params = {k: dict(v) for k, v in node_params.items()}
+    node_params['plant']['stats_file'] = str(stats_file)
+    if record:
+        rec = dict(node_params.get('recorder', {}))
+        rec.update({'output': str(record), 'storage': storage, 'lockstep': lockstep,
+                    'run_config': json.dumps(run_config(node_params, params_file=params_file,
+                                                        scenario=scenario))})
+        node_params['recorder'] = rec
+        if Path(record).exists():
+            raise BringupError(f'{record} exists already: a bag is never overwritten')
+        Path(record).parent.mkdir(parents=True, exist_ok=True)
+    else:
+        node_params.pop('recorder', None)
+    params_path = _write_params(node_params, tmp.name)
+    say(f'bringup: {"lockstep" if lockstep else "realtime"}, observer '
+        f'{node_params["observer"].get("observer_type", "ftdob")}, ROS_DOMAIN_ID={domain}'
+        f'{", composed" if compose else ""}{f", recording to {record}" if record else ""}')
+    try:
+        if compose:
+            result = _run_composed(node_params, params_path, domain, say, timeout_s,
+                                   collect=collect and not record)
+        else:
+            result = _run_processes(node_params, params_path, domain, say, quiet, timeout_s,
+                                    collect=collect and not record)
+        stats = json.loads(stats_file.read_text()) if stats_file.exists() else None
+        result['stats'] = stats
+        result['bag'] = str(record) if record else None
+        result['summary'] = summary_lines(node_params, result['wall_s'],
+                                          result.pop('monitor', None),
+                                          bag=record if record and Path(record).exists()
+                                          else None, stats=stats)
+        return result
+    finally:
+        tmp.cleanup()
+
+
+def _interrupted():
+    flag = []
+
+    def handler(signum, frame):
+        flag.append(signum)
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    return flag, old
+
+
+def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, collect):
+    import rclpy
+    from rclpy.context import Context
+
+    env = launcher.graph_env(domain)
+    names = [n for n in topics.NODES if n in node_params]
+    flag, old = _interrupted()
+    context = Context()
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
+    monitor = Monitor(context, collect=collect, say=say)
+    executor = EventsExecutor(context=context)
+    executor.add_node(monitor.node)
+    never = Future()
+    procs = {}
+    codes = {}
+    failed = []
+    t0 = time.monotonic()
+    try:
+        for name in names:
+            procs[name] = launcher.NodeProcess(
+                name, ['--ros-args', '--params-file', str(params_path)], env,
+                relay=None if quiet else say)
+            if name == 'recorder':
+                time.sleep(0.3)  # let it subscribe before data flows
+        t_start = time.monotonic()
+        while True:
+            executor.spin_until_future_complete(never, timeout_sec=0.05)
+            if flag:
+                say('bringup: interrupted, stopping the graph')
+                break
+            if monitor.complete:
+                say(f'bringup: plant reports {monitor.complete}')
+                break
+            dead = [n for n, p in procs.items() if not p.running]
+            if dead:
+                for n in dead:
+                    codes[n] = procs[n].proc.returncode
+                    failed.append(n)
+                    say(f'bringup: node {n} exited early with code {codes[n]}')
+                break
+            if timeout_s is not None and time.monotonic() - t_start > timeout_s:
+                say(f'bringup: no completion within {timeout_s:g} s, stopping')
+                failed.append('timeout')
+                break
+        wall = time.monotonic() - t_start
+        if 'recorder' in procs and monitor.complete:
+            time.sleep(0.5)  # the last samples reach the recorder
+        # stop: the graph first, the recorder last so it sees everything
+        order = [n for n in ('plant', 'controller', 'observer', 'reference', 'recorder')
+                 if n in procs]
+        for n in order:
+            p = procs[n]
+            if p.running:
+                p.interrupt()
+                code = p.wait(15.0)
+                if code is None:
+                    say(f'bringup: node {n} did not stop on SIGINT within 15 s: killed')
+                    p.kill()
+                    failed.append(n)
+                    code = p.proc.returncode
+                codes.setdefault(n, code)
+            else:
+                codes.setdefault(n, p.proc.returncode)
+            # drain the monitor while nodes stop
+            executor.spin_until_future_complete(never, timeout_sec=0.01)
+    finally:
+        for p in procs.values():
+            if p.running:
+                p.kill()
+        for s, h in old.items():
+            signal.signal(s, h)
+        monitor.node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    bad = {n: c for n, c in codes.items() if c not in (0, None)}
+    code = 0 if not bad and not failed else 1
+    if bad:
+        say('bringup: nodes that failed: ' + ', '.join(f'{n} (exit {c})' for n, c in bad.items()))
+    del t0
+    return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': monitor,
+            'failed': failed}
+
+
+def _run_composed(node_params, params_path, domain, say, timeout_s, collect):
+    import rclpy
+    from rclpy.context import Context
+
+    from ftdob_ros.nodes import common
+    from ftdob_ros.nodes.controller import ControllerNode
+    from ftdob_ros.nodes.observer import ObserverNode
+    from ftdob_ros.nodes.plant import PlantNode
+    from ftdob_ros.nodes.recorder import RecorderNode
+    from ftdob_ros.nodes.reference import ReferenceNode
+
+    classes = {'recorder': RecorderNode, 'reference': ReferenceNode, 'observer': ObserverNode,
+               'controller': ControllerNode, 'plant': PlantNode}
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    flag, old = _interrupted()
+    context = Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(params_path)], context=context,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    nodes = {}
+    codes = {}
+    failed = []
+    try:
+        monitor = Monitor(context, collect=collect, say=say)
+        executor = common.make_executor(context)
+        executor.add_node(monitor.node)
+        for name in topics.NODES:
+            if name in node_params:
+                nodes[name] = classes[name](context=context)
+                executor.add_node(nodes[name])
+        t_start = time.monotonic()
+        from rclpy.task import Future
+        never = Future()
+        while not flag and not monitor.complete:
+            executor.spin_until_future_complete(never, timeout_sec=0.05)
+            if timeout_s is not None and time.monotonic() - t_start > timeout_s:
+                failed.append('timeout')
+                break
+        wall = time.monotonic() - t_start
+        if monitor.complete:
+            say(f'bringup: plant reports {monitor.complete}')
+        for _ in range(5):
+            executor.spin_once(timeout_sec=0.02)
+        for name in ('plant', 'controller', 'observer', 'reference', 'recorder'):
+            if name in nodes:
+                try:
+                    nodes[name].shutdown()
+                    codes[name] = 0
+                except Exception as err:  # noqa: BLE001
+                    say(f'bringup: {name} failed to shut down: {err}')
+                    codes[name] = 1
+                nodes[name].destroy_node()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        rclpy.try_shutdown(context=context)
+    code = 0 if all(c == 0 for c in codes.values()) and not failed else 1
+    return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': monitor, 'failed': failed}
+
+
+def main_bringup(args) -> int:
+    """The ``ftdob bringup`` command."""
+    try:
+        node_params = config.load_params_file(args.params)
+        node_params = apply_overrides(node_params, observer=args.observer,
+                                      lockstep=args.lockstep, duration=args.duration,
+                                      sets=args.set)
+    except (config.ConfigError, BringupError) as err:
+        print(f'ftdob bringup: {err}', flush=True)
+        return 2
+    try:
+        result = bringup(node_params, record=args.record, storage=args.storage,
+                         compose=args.compose, domain_id=args.domain_id,
+                         params_file=args.params, quiet=args.quiet)
+    except BringupError as err:
+        print(f'ftdob bringup: {err}', flush=True)
+        return 2
+    print('\n'.join(result['summary']), flush=True)
+    return result['code']
+
+
+def finite_or_none(v):
+    """JSON-friendly float."""
+    return v if isinstance(v, float) and math.isfinite(v) else None

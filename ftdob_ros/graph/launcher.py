@@ -1,0 +1,115 @@
+"""
+Starting and stopping node processes: the executables `ros2 run` starts, a private
+ROS_DOMAIN_ID, log relaying, SIGINT on stop.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+PACKAGE = 'ftdob_ros'
+
+
+def executable(name: str) -> list:
+    """
+    Command that starts node ``name`` the way ``ros2 run ftdob_ros <name>`` does.
+
+    On a ROS install (AMENT_PREFIX_PATH) that is <prefix>/lib/ftdob_ros/<name>; in this
+    repository's venv the same console script sits next to the interpreter.
+    """
+    for prefix in filter(None, os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)):
+        exe = Path(prefix) / 'lib' / PACKAGE / name
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return [str(exe)]
+    exe = Path(sys.executable).parent / name
+    if exe.is_file():
+        return [str(exe)]
+    found = shutil.which(name)
+    if found:
+        return [found]
+    return [sys.executable, '-m', f'ftdob_ros.nodes.{name}']
+
+
+def private_domain_id() -> int:
+    """A ROS_DOMAIN_ID for this run: $ROS_DOMAIN_ID if set, else a random one in 120..229."""
+    env = os.environ.get('ROS_DOMAIN_ID')
+    if env not in (None, ''):
+        return int(env)
+    return random.Random(os.getpid() ^ time.time_ns()).randrange(120, 230)
+
+
+def graph_env(domain_id: int) -> dict:
+    """Environment of the node processes: the domain, discovery on this host only."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    return env
+
+
+class NodeProcess:
+    """One node process with its output relayed line by line (prefixed with its name)."""
+
+    def __init__(self, name: str, args: list, env: dict, *, relay=print, log_path=None):
+        self.name = name
+        self.cmd = executable(name) + list(args)
+        self.lines = []
+        self._relay = relay
+        self._log = open(log_path, 'w') if log_path else None
+        self.proc = subprocess.Popen(self.cmd, env=env, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                     start_new_session=True)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            line = line.rstrip('\n')
+            self.lines.append(line)
+            if self._log:
+                self._log.write(line + '\n')
+                self._log.flush()
+            if self._relay is not None:
+                self._relay(f'[{self.name}] {line}')
+
+    @property
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def interrupt(self):
+        """Send SIGINT (what Ctrl-C does)."""
+        if self.running:
+            try:
+                os.killpg(self.proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+
+    def wait(self, timeout: float) -> int | None:
+        """Wait for the exit; None if still running after ``timeout`` seconds."""
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+        self._reader.join(timeout=2.0)
+        if self._log:
+            self._log.close()
+            self._log = None
+        return code
+
+    def kill(self):
+        """SIGKILL (the last resort)."""
+        if self.running:
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        self.wait(5.0)

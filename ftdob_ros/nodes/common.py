@@ -1,0 +1,400 @@
+"""
+What every node shares: parameters declared from the core specs and validated by the core
+builders, message checks, throttled warnings, rejected-message counts, diagnostics and the
+Jazzy main() shape.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from typing import TYPE_CHECKING
+
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import IntegerRange
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.clock import Clock
+from rclpy.clock import ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.exceptions import ParameterException
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+from ftdob_ros import topics
+from ftdob_ros.core import params as P
+from ftdob_ros.core.timebase import stamp_to_ns
+from ftdob_ros.nodes import qos
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+LEVEL_NAMES = {OK: 'ok', WARN: 'warn', ERROR: 'error'}
+STEADY = ClockType.STEADY_TIME
+
+
+def steady_clock() -> Clock:
+    """A clock that runs on the host's monotonic time, whatever use_sim_time says."""
+    return Clock(clock_type=STEADY)
+
+
+def now_steady_ns() -> int:
+    """Monotonic time [ns] (for timeouts and latencies)."""
+    return time.monotonic_ns()
+
+
+def descriptor(spec: P.ParamSpec) -> ParameterDescriptor:
+    """ParameterDescriptor of a core ParamSpec: description with unit, range, read_only."""
+    d = ParameterDescriptor(description=spec.text(), read_only=spec.read_only)
+    if isinstance(spec.default, bool) or isinstance(spec.default, str):
+        if spec.choices:
+            d.additional_constraints = f'one of: {", ".join(spec.choices)}'
+        return d
+    if isinstance(spec.default, int):
+        if spec.low is not None or spec.high is not None:
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                            step=0)]
+    elif isinstance(spec.default, float):
+        if spec.low is not None or spec.high is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                         to_value=float(spec.high), step=0.0)]
+    return d
+
+
+class ParameterSet:
+    """
+    A node's parameters: declared from the specs, validated as a whole by the core builder.
+
+    A change is accepted only if the builder accepts the complete new set (so ranges,
+    choices and cross-parameter rules such as r2 > 0 hold), else refused with the builder's
+    reason and nothing changes. ``on_applied(names)`` runs after an accepted change.
+    """
+
+    def __init__(self, node: Node, node_kind: str, on_applied=None):
+        self.node = node
+        self.kind = node_kind
+        self.specs = P.spec_map(node_kind)
+        self.values = {}
+        for spec in P.SPECS[node_kind]:
+            param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
+            self.values[spec.name] = param.value
+        # the whole declared set must be valid (a bad params file fails at start, named)
+        P.BUILDERS[node_kind](self.values)
+        self.on_applied = on_applied
+        node.add_on_set_parameters_callback(self._validate)
+        if hasattr(node, 'add_post_set_parameters_callback'):
+            node.add_post_set_parameters_callback(self._applied)
+        self.refused = 0
+
+    def __getitem__(self, name):
+        return self.values[name]
+
+    def _validate(self, parameters) -> SetParametersResult:
+        candidate = dict(self.values)
+        for p in parameters:
+            if p.name not in self.specs:
+                continue  # not ours (use_sim_time, qos overrides, ...)
+            spec = self.specs[p.name]
+            if spec.read_only:
+                self.refused += 1
+                return SetParametersResult(successful=False,
+                                           reason=f'{p.name} is read-only (set it at start)')
+            value = p.value
+            kind = type(spec.default)
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            candidate[p.name] = value
+        try:
+            P.BUILDERS[self.kind](candidate)
+        except (ValueError, TypeError) as err:
+            self.refused += 1
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _applied(self, parameters):
+        changed = []
+        for p in parameters:
+            if p.name in self.specs:
+                value = p.value
+                if type(self.specs[p.name].default) is float and isinstance(value, int):
+                    value = float(value)
+                self.values[p.name] = value
+                changed.append(p.name)
+        if changed and self.on_applied is not None:
+            self.on_applied(changed)
+
+
+class Throttle:
+    """Log a warning at most once per ``period_s`` per key (wall clock)."""
+
+    def __init__(self, node: Node, period_s: float = 2.0):
+        self.node = node
+        self.period_ns = int(period_s * 1e9)
+        self._last = {}
+        self.suppressed = {}
+
+    def warn(self, key: str, message: str):
+        now = now_steady_ns()
+        last = self._last.get(key)
+        if last is None or now - last >= self.period_ns:
+            n = self.suppressed.pop(key, 0)
+            extra = f' ({n} more since the last report)' if n else ''
+            self.node.get_logger().warning(message + extra)
+            self._last[key] = now
+        else:
+            self.suppressed[key] = self.suppressed.get(key, 0) + 1
+
+
+class Rejections:
+    """Counts of rejected messages per reason, with a throttled warning for each."""
+
+    def __init__(self, throttle: Throttle):
+        self.throttle = throttle
+        self.counts = {}
+
+    def reject(self, topic: str, reason: str):
+        key = f'{topic}: {reason.split(":")[0]}'
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self.throttle.warn(key, f'rejected a message on {topic}: {reason}')
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+
+def finite(*values) -> bool:
+    """True if every value is a finite float."""
+    return all(math.isfinite(v) for v in values)
+
+
+def stamp_ns(msg) -> int:
+    """Header stamp of a message in integer nanoseconds."""
+    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def joint_index(msg, joint_name: str, *, fields=('position', 'velocity')):
+    """
+    Index of ``joint_name`` in a JointState, or (None, reason) if the message is unusable.
+
+    The named fields must have one entry per name.
+    """
+    names = list(msg.name)
+    if not names:
+        return None, 'empty name array'
+    if joint_name not in names:
+        return None, f'no joint {joint_name!r} (names: {", ".join(names)})'
+    i = names.index(joint_name)
+    for f in fields:
+        arr = getattr(msg, f)
+        if len(arr) != len(names):
+            return None, f'{f} has {len(arr)} entries for {len(names)} names'
+    return i, ''
+
+
+class StreamGuard:
+    """
+    Order and source of one input stream (by header stamp and publication sequence).
+
+    ``check(stamp, info)`` returns (verdict, reason): 'new', 'duplicate' (same stamp again:
+    a lockstep re-send), 'reset' (time went backwards or jumped by more than ``gap_ns``:
+    the source restarted), or 'reject' (out of order, from the future, or from a second
+    publisher interleaving with the first).
+    """
+
+    def __init__(self, gap_ns: int, *, future_ns: int | None = None):
+        self.gap_ns = gap_ns
+        self.future_ns = future_ns
+        self.last_stamp = None
+        self.last_seq = None
+        self.last_rx_ns = None
+
+    def check(self, stamp: int, info=None, now_ns: int | None = None):
+        seq = info.get('publication_sequence_number') if isinstance(info, dict) else None
+        rx = now_steady_ns()
+        if self.future_ns is not None and now_ns is not None and stamp > now_ns + self.future_ns:
+            return 'reject', f'stamp {stamp * 1e-9:.6f} s is in the future ' \
+                             f'(now {now_ns * 1e-9:.6f} s)'
+        if self.last_stamp is None:
+            self._accept(stamp, seq, rx)
+            return 'new', ''
+        quiet = self.last_rx_ns is not None and rx - self.last_rx_ns > self.gap_ns
+        if seq is not None and self.last_seq is not None and not quiet:
+            if seq <= self.last_seq and stamp != self.last_stamp:
+                return 'reject', (f'publication sequence {seq} after {self.last_seq}: a second '
+                                  f'publisher on the topic?')
+        if stamp == self.last_stamp:
+            self._accept(stamp, seq, rx)
+            return 'duplicate', ''
+        if stamp < self.last_stamp:
+            if seq is not None and self.last_seq is not None and seq > self.last_seq \
+                    and not quiet:
+                return 'reject', (f'stamp {stamp * 1e-9:.6f} s is older than the last '
+                                  f'({self.last_stamp * 1e-9:.6f} s)')
+            self._accept(stamp, seq, rx)
+            return 'reset', 'time went backwards (source restarted)'
+        if stamp - self.last_stamp > self.gap_ns:
+            self._accept(stamp, seq, rx)
+            return 'reset', f'gap of {(stamp - self.last_stamp) * 1e-9:.3f} s in the stamps'
+        self._accept(stamp, seq, rx)
+        return 'new', ''
+
+    def _accept(self, stamp, seq, rx):
+        self.last_stamp = stamp
+        if seq is not None:
+            self.last_seq = seq
+        self.last_rx_ns = rx
+
+
+class Diagnostics:
+    """
+    One DiagnosticStatus per node on /diagnostics at 1 Hz (wall clock) and on each change
+    of level: state, message rates in and out, rejected counts, last latency, extras.
+    """
+
+    def __init__(self, node: Node, status_fn, period_s: float = 1.0):
+        self.node = node
+        self.status_fn = status_fn
+        self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.level = None
+        self.message = ''
+        self.counts_in = {}
+        self.counts_out = {}
+        self._last_counts = ({}, {})
+        self._last_t = time.monotonic()
+        self.timer = node.create_timer(period_s, self.publish, clock=steady_clock())
+
+    def count_in(self, topic: str):
+        self.counts_in[topic] = self.counts_in.get(topic, 0) + 1
+
+    def count_out(self, topic: str):
+        self.counts_out[topic] = self.counts_out.get(topic, 0) + 1
+
+    def set_level(self, level: int, message: str):
+        """Change the node's state; publishes at once when the level changes."""
+        changed = level != self.level
+        self.level, self.message = level, message
+        if changed:
+            self.publish()
+
+    def _rates(self):
+        now = time.monotonic()
+        dt = max(now - self._last_t, 1e-9)
+        prev_in, prev_out = self._last_counts
+        rin = {k: (v - prev_in.get(k, 0)) / dt for k, v in self.counts_in.items()}
+        rout = {k: (v - prev_out.get(k, 0)) / dt for k, v in self.counts_out.items()}
+        self._last_counts = (dict(self.counts_in), dict(self.counts_out))
+        self._last_t = now
+        return rin, rout
+
+    def publish(self):
+        try:
+            extra = self.status_fn()
+        except Exception as err:  # a diagnostics bug must not stop the node
+            extra = {'diagnostics_error': str(err)}
+        rin, rout = self._rates()
+        status = DiagnosticStatus(level=self.level if self.level is not None else OK,
+                                  name=self.node.get_name(), message=self.message,
+                                  hardware_id=self.node.get_fully_qualified_name())
+        values = [KeyValue(key='state', value=LEVEL_NAMES.get(status.level, 'unknown'))]
+        for k, v in rin.items():
+            values.append(KeyValue(key=f'rate_in {k} [Hz]', value=f'{v:.1f}'))
+        for k, v in rout.items():
+            values.append(KeyValue(key=f'rate_out {k} [Hz]', value=f'{v:.1f}'))
+        for k, v in extra.items():
+            values.append(KeyValue(key=str(k), value=str(v)))
+        status.values = values
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        try:
+            self.pub.publish(msg)
+        except Exception:  # context shutting down
+            pass
+
+
+def make_executor(context=None):
+    """
+    The executor every node spins: rclpy's EventsExecutor (about twice the message rate of
+    the SingleThreadedExecutor here), or the SingleThreadedExecutor if it is missing.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # pragma: no cover - older rclpy
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def spin_forever(executor, should_stop=lambda: False, log=None):
+    """
+    Spin ``executor`` until shutdown (SIGINT/SIGTERM) or ``should_stop()``.
+
+    The EventsExecutor of this rclpy busy-waits when it spins without a timeout (and then
+    ignores signals), so it always spins with a finite one. An exception escaping a
+    callback is logged and spinning goes on: one bad message must not stop a node.
+    """
+    never = Future()
+    while rclpy.ok() and not should_stop():
+        try:
+            executor.spin_until_future_complete(never, timeout_sec=0.2)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as err:  # noqa: BLE001 - keep the node alive, say what happened
+            if not rclpy.ok():
+                break
+            if log is not None:
+                log.error(f'callback failed: {type(err).__name__}: {err}')
+
+
+def quiet_interrupts():
+    """
+    Let SIGINT stop the node through rclpy only (call before rclpy.init).
+
+    rclpy's handler shuts the context down and then calls the previous Python handler; the
+    default one raises KeyboardInterrupt wherever the main thread is, which inside a C++
+    callback of the EventsExecutor aborts the process. A no-op handler avoids that; the
+    spin loop sees the shutdown and returns.
+    """
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
+
+
+def spin_node(node_factory, args=None) -> int:
+    """
+    The Jazzy main() shape: init, spin until SIGINT/SIGTERM, destroy, try_shutdown.
+
+    rclpy's own signal handlers turn both SIGINT and SIGTERM into a clean shutdown (exit
+    code 0). A configuration error (an invalid parameter in the params file) is reported in
+    one line with exit code 2.
+    """
+    quiet_interrupts()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_factory()
+        executor = make_executor()
+        executor.add_node(node)
+        spin_forever(executor, log=node.get_logger())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as err:
+        print(f'[ERROR] invalid configuration: {err}', flush=True)
+        return 2
+    finally:
+        if node is not None:
+            try:
+                node.shutdown()
+            except Exception as err:  # noqa: BLE001
+                print(f'[ERROR] during shutdown: {err}', flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def param_overrides(values: dict):
+    """rclpy Parameter list from a flat dict (for nodes created in-process)."""
+    return [Parameter(k, value=v) for k, v in values.items()]

@@ -1,0 +1,265 @@
+"""
+``controller``: the observer-based backstepping law (35)/(37) as a ROS node.
+
+Subscribes /joint_states, /reference and /disturbance_estimate (and /state_estimate with
+``use_velocity_estimate``, the C3 structure). Publishes /joint_commands (JointState,
+effort = u [V], header.stamp = the stamp of the state it answers) and, if
+``command_mirror_topic`` is set, the same u as std_msgs/Float64MultiArray for ros2_control's
+forward command controllers.
+
+lockstep: the command for state k uses exactly the reference and the estimate stamped k.
+realtime: it uses the freshest estimate; one older than ``estimate_timeout_s`` is replaced
+by d_hat = 0 with a throttled warning (the controller keeps working without the observer).
+The freshest reference is advanced to the state's stamp with its derivatives.
+"""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import AccelStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from ftdob_ros import topics
+from ftdob_ros.core import params as P
+from ftdob_ros.nodes import common
+from ftdob_ros.nodes import qos
+
+KEEP = 64  # buffered samples per input (lockstep matching by stamp)
+
+
+class ControllerNode(Node):
+    """Backstepping controller node; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__('controller', **kwargs)
+        self.params = common.ParameterSet(self, 'controller', on_applied=self._on_params)
+        self.throttle = common.Throttle(self)
+        self.rejections = common.Rejections(self.throttle)
+        self.joint = self.params['joint_name']
+        self.lockstep = self.params['lockstep']
+        self.controller = P.build_controller(self.params.values)
+        self.use_xhat = self.params['use_velocity_estimate']
+        self.states = {}      # stamp -> (y, header)
+        self.refs = {}        # stamp -> (r0, r1, r2)
+        self.estimates = {}   # stamp -> (d_hat, steady receipt ns)
+        self.xhats = {}       # stamp -> (x1, x2)
+        self.commands = {}    # stamp -> u already sent (lockstep re-sends)
+        self.guard = common.StreamGuard(int(0.5e9), future_ns=None if self.lockstep
+                                        else 500_000_000)
+        self._estimate_stale = False
+        self._reference_lost = False
+        self._hold = None
+        self.last_latency_ns = None
+        self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos.DATA_PUB)
+        mirror = self.params['command_mirror_topic']
+        self.pub_mirror = self.create_publisher(Float64MultiArray, mirror, qos.DATA_PUB) \
+            if mirror else None
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, qos.DATA_SUB)
+        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference,
+                                 qos.DATA_SUB)
+        self.create_subscription(AccelStamped, topics.DISTURBANCE_ESTIMATE, self._on_estimate,
+                                 qos.DATA_SUB)
+        self.create_subscription(JointState, topics.STATE_ESTIMATE, self._on_xhat, qos.DATA_SUB)
+        self.diag = common.Diagnostics(self, self._status)
+        self.diag.set_level(common.OK, 'waiting for /joint_states')
+        self.get_logger().info(f'backstepping {self.controller.gains()} on joint '
+                               f'{self.joint!r}, {"lockstep" if self.lockstep else "realtime"}')
+
+    def _on_params(self, names):
+        self.controller = P.build_controller(self.params.values)
+        self.use_xhat = self.params['use_velocity_estimate']
+        self.get_logger().info(f'controller now {self.controller.gains()} (changed: '
+                               f'{", ".join(names)})')
+
+    # --- inputs -------------------------------------------------------------------------
+    @staticmethod
+    def _trim(buf):
+        while len(buf) > KEEP:
+            del buf[min(buf)]
+
+    def _on_reference(self, msg: JointTrajectory):
+        self.diag.count_in(topics.REFERENCE)
+        if len(msg.points) != 1:
+            return self.rejections.reject(topics.REFERENCE,
+                                          f'{len(msg.points)} points (expected one)')
+        p = msg.points[0]
+        if len(p.positions) < 1 or len(p.velocities) < 1 or len(p.accelerations) < 1:
+            return self.rejections.reject(topics.REFERENCE, 'the point needs positions, '
+                                          'velocities and accelerations')
+        r = (float(p.positions[0]), float(p.velocities[0]), float(p.accelerations[0]))
+        if not common.finite(*r):
+            return self.rejections.reject(topics.REFERENCE, f'non-finite reference {r}')
+        stamp = common.stamp_ns(msg)
+        self.refs[stamp] = r
+        self._trim(self.refs)
+        if self.lockstep:
+            self._try(stamp)
+        return None
+
+    def _on_estimate(self, msg: AccelStamped):
+        self.diag.count_in(topics.DISTURBANCE_ESTIMATE)
+        d = float(msg.accel.angular.z)
+        if not common.finite(d):
+            return self.rejections.reject(topics.DISTURBANCE_ESTIMATE, f'non-finite d_hat {d}')
+        stamp = common.stamp_ns(msg)
+        self.estimates[stamp] = (d, common.now_steady_ns())
+        self._trim(self.estimates)
+        if self.lockstep:
+            self._try(stamp)
+        return None
+
+    def _on_xhat(self, msg: JointState):
+        i, why = common.joint_index(msg, self.joint)
+        if i is None:
+            return self.rejections.reject(topics.STATE_ESTIMATE, why)
+        x = (float(msg.position[i]), float(msg.velocity[i]))
+        if not common.finite(*x):
+            return self.rejections.reject(topics.STATE_ESTIMATE, f'non-finite state {x}')
+        stamp = common.stamp_ns(msg)
+        self.xhats[stamp] = x
+        self._trim(self.xhats)
+        if self.lockstep:
+            self._try(stamp)
+        return None
+
+    def _on_state(self, msg: JointState, info=None):
+        self.diag.count_in(topics.JOINT_STATES)
+        i, why = common.joint_index(msg, self.joint)
+        if i is None:
+            return self.rejections.reject(topics.JOINT_STATES, why)
+        y = (float(msg.position[i]), float(msg.velocity[i]))
+        if not common.finite(*y):
+            return self.rejections.reject(topics.JOINT_STATES,
+                                          f'non-finite value (position {y[0]}, velocity {y[1]})')
+        stamp = common.stamp_ns(msg)
+        now = None if self.lockstep else self.get_clock().now().nanoseconds
+        verdict, why = self.guard.check(stamp, info, now)
+        if verdict == 'reject':
+            return self.rejections.reject(topics.JOINT_STATES, why)
+        if verdict == 'reset':
+            self.throttle.warn('reset', f'{why}: dropping buffered inputs')
+            for buf in (self.states, self.refs, self.estimates, self.xhats, self.commands):
+                buf.clear()
+        if verdict == 'duplicate' and stamp in self.commands:
+            return self._send(stamp, self.commands[stamp])  # lockstep re-send
+        self.states[stamp] = y
+        self._trim(self.states)
+        if self.lockstep:
+            self._try(stamp)
+        else:
+            self._compute_realtime(stamp, y)
+        return None
+
+    # --- lockstep -----------------------------------------------------------------------
+    def _try(self, stamp):
+        """Compute the command for ``stamp`` once its state, reference and estimate exist."""
+        if stamp in self.commands or stamp not in self.states:
+            return
+        if stamp not in self.refs or stamp not in self.estimates:
+            return
+        if self.use_xhat and stamp not in self.xhats:
+            return
+        y = self.states[stamp]
+        x = self.xhats[stamp] if self.use_xhat else y
+        self._command(stamp, x, self.refs[stamp], self.estimates[stamp][0])
+        for buf in (self.states, self.refs, self.estimates, self.xhats):
+            for old in [s for s in buf if s < stamp]:
+                del buf[old]
+
+    # --- realtime -----------------------------------------------------------------------
+    def _freshest(self, buf, stamp):
+        older = [s for s in buf if s <= stamp]
+        return max(older) if older else None
+
+    def _compute_realtime(self, stamp, y):
+        # estimate: the freshest one, unless it is too old (then d_hat = 0)
+        timeout = int(self.params['estimate_timeout_s'] * 1e9)
+        s_est = self._freshest(self.estimates, stamp)
+        d_hat = 0.0
+        if s_est is not None and stamp - s_est <= timeout:
+            d_hat = self.estimates[s_est][0]
+            if self._estimate_stale:
+                self._estimate_stale = False
+                self.get_logger().info('disturbance estimates are back')
+                self.diag.set_level(common.OK, 'running')
+        else:
+            if not self._estimate_stale:
+                self.diag.set_level(common.WARN, 'no fresh disturbance estimate: d_hat = 0')
+            self._estimate_stale = True
+            self.throttle.warn('estimate', f'no disturbance estimate newer than '
+                                           f'{self.params["estimate_timeout_s"]:g} s: '
+                                           f'controlling with d_hat = 0')
+        # reference: the freshest, advanced to the state's stamp by its derivatives
+        s_ref = self._freshest(self.refs, stamp)
+        ref_timeout = int(self.params['reference_timeout_s'] * 1e9)
+        if s_ref is not None and stamp - s_ref <= ref_timeout:
+            r0, r1, r2 = self.refs[s_ref]
+            h = (stamp - s_ref) * 1e-9
+            ref = (r0 + r1 * h + 0.5 * r2 * h * h, r1 + r2 * h, r2)
+            self._hold = None
+            if self._reference_lost:
+                self._reference_lost = False
+                self.diag.set_level(common.OK, 'running')
+        else:
+            if self._hold is None:
+                self._hold = y[0]
+            ref = (self._hold, 0.0, 0.0)
+            if not self._reference_lost:
+                self.diag.set_level(common.WARN, 'no reference: holding position')
+            self._reference_lost = True
+            self.throttle.warn('reference', f'no reference newer than '
+                                            f'{self.params["reference_timeout_s"]:g} s: '
+                                            f'holding the position {self._hold:.4f} rad')
+        x = y
+        if self.use_xhat:
+            s_x = self._freshest(self.xhats, stamp)
+            if s_x is not None and stamp - s_x <= timeout:
+                x = (y[0], self.xhats[s_x][1])
+        self._command(stamp, x, ref, d_hat)
+
+    # --- output -------------------------------------------------------------------------
+    def _command(self, stamp, x, ref, d_hat):
+        try:
+            u = float(self.controller.command(x, ref, d_hat))
+        except ValueError as err:
+            self.throttle.warn('law', f'control law refused its inputs ({err}): u = 0')
+            u = 0.0
+        if not common.finite(u):
+            self.throttle.warn('nonfinite', f'the control law gave u = {u}: sending 0')
+            u = 0.0
+        self.commands[stamp] = u
+        self._trim(self.commands)
+        self._send(stamp, u)
+        if self.diag.message == 'waiting for /joint_states':
+            self.diag.set_level(common.OK, 'running')
+
+    def _send(self, stamp, u):
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        msg.name = [self.joint]
+        msg.effort = [u]
+        self.pub_cmd.publish(msg)
+        if self.pub_mirror is not None:
+            self.pub_mirror.publish(Float64MultiArray(data=[u]))
+        self.diag.count_out(topics.JOINT_COMMANDS)
+
+    def _status(self):
+        out = {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
+               'estimate_stale': self._estimate_stale, 'reference_lost': self._reference_lost,
+               'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
+        out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
+        return out
+
+    def shutdown(self):
+        """Nothing to flush."""
+
+
+def main(args=None):
+    """Console-script entry point: ``ros2 run ftdob_ros controller``."""
+    raise SystemExit(common.spin_node(ControllerNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,244 @@
+"""
+``recorder``: records topics of the graph into a rosbag2 bag (mcap or sqlite3) itself,
+with the rosbags library, for ``ros2 bag info/play``, Foxglove and PlotJuggler.
+
+Each topic is subscribed once a publisher appears, with QoS compatible with all of its
+publishers (reliable if they all are, transient-local if they all are) and a KEEP_ALL
+queue, so that in a lockstep run nothing is dropped. Messages are written as the raw CDR
+bytes that arrived (header stamps intact) with the receive time of the node's clock (sim
+time in lockstep). The publishers' offered QoS and the message definitions go into the
+bag's metadata; the run's configuration (``run_config`` from ftdob bringup, and every node
+parameter seen on /parameter_events, with observer_type changes) into its custom metadata.
+
+SIGINT and SIGTERM drain what has arrived and close the bag (metadata.yaml written); a
+killed recorder leaves data flushed every ``flush_period_s`` that ``ftdob analyze`` recovers.
+"""
+
+from __future__ import annotations
+
+import datetime
+import importlib
+import json
+import signal
+
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.msg import ParameterType
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from ftdob_ros import topics
+from ftdob_ros.bag.reader import BagError
+from ftdob_ros.bag.writer import BagWriter
+from ftdob_ros.core import params as P
+from ftdob_ros.nodes import common
+
+
+def message_class(msgtype: str):
+    """The Python class of 'pkg/msg/Type'."""
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def to_rosbags_qos(profile):
+    """An rclpy QoSProfile as rosbags' Qos (what metadata.yaml stores)."""
+    from rosbags.interfaces import Qos
+    from rosbags.interfaces import QosDurability
+    from rosbags.interfaces import QosHistory
+    from rosbags.interfaces import QosLiveliness
+    from rosbags.interfaces import QosReliability
+    from rosbags.interfaces import QosTime
+
+    def t(d):
+        ns = d.nanoseconds
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    return Qos(QosHistory(int(profile.history)), profile.depth,
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               t(profile.deadline), t(profile.lifespan), QosLiveliness(int(profile.liveliness)),
+               t(profile.liveliness_lease_duration), profile.avoid_ros_namespace_conventions)
+
+
+def compatible_qos(offered) -> QoSProfile:
+    """A KEEP_ALL subscription QoS that matches every offered publisher QoS."""
+    reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    transient = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
+                      else DurabilityPolicy.VOLATILE)
+
+
+def _param_value(v):
+    kinds = {ParameterType.PARAMETER_BOOL: 'bool_value',
+             ParameterType.PARAMETER_INTEGER: 'integer_value',
+             ParameterType.PARAMETER_DOUBLE: 'double_value',
+             ParameterType.PARAMETER_STRING: 'string_value',
+             ParameterType.PARAMETER_STRING_ARRAY: 'string_array_value',
+             ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
+             ParameterType.PARAMETER_INTEGER_ARRAY: 'integer_array_value',
+             ParameterType.PARAMETER_BOOL_ARRAY: 'bool_array_value'}
+    attr = kinds.get(v.type)
+    if attr is None:
+        return None
+    value = getattr(v, attr)
+    return list(value) if attr.endswith('array_value') else value
+
+
+class RecorderNode(Node):
+    """Bag recorder node; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
+        self.params = common.ParameterSet(self, 'recorder')
+        self.throttle = common.Throttle(self)
+        out = self.params['output'] or \
+            f'bag_{datetime.datetime.now().strftime("%Y%m%d_%H%M%S")}'
+        custom = {}
+        self.run_config = json.loads(self.params['run_config']) if self.params['run_config'] \
+            else {}
+        if self.run_config:
+            custom[topics.META_RUN_CONFIG] = json.dumps(self.run_config, sort_keys=True)
+            obs = self.run_config.get('parameters', {}).get('observer', {})
+            if 'observer_type' in obs:
+                custom[topics.META_OBSERVER_TYPE] = obs['observer_type']
+            ref = self.run_config.get('parameters', {}).get('reference')
+            if ref:
+                period = P.reference_period(ref)
+                if period:
+                    custom[topics.META_PERIOD] = repr(period)
+        self.writer = BagWriter(out, storage=self.params['storage'],
+                                flush_period_s=self.params['flush_period_s'], custom=custom)
+        self.pending = list(dict.fromkeys(self.params['topics']))
+        self.subs = {}
+        self.node_params = {}         # node -> {param: value} seen on /parameter_events
+        self.observer_changes = []    # [t_ns, observer_type]
+        self.received = 0
+        self.create_subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        self.create_timer(0.05, self._discover, clock=common.steady_clock())
+        self.create_timer(self.params['flush_period_s'], self.writer.flush,
+                          clock=common.steady_clock())
+        self.diag = common.Diagnostics(self, self._status)
+        self.diag.set_level(common.OK, f'recording to {self.writer.path}')
+        self._discover()
+        self.get_logger().info(f'recording {", ".join(self.pending)} to {self.writer.path} '
+                               f'({self.params["storage"]})')
+
+    def _discover(self):
+        for topic in list(self.pending):
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            msgtype = topics.MSG_TYPES.get(topic) or infos[0].topic_type
+            try:
+                cls = message_class(msgtype)
+                self.writer.add_topic(topic, msgtype, [to_rosbags_qos(i.qos_profile)
+                                                       for i in infos])
+            except (ValueError, ImportError, AttributeError) as err:
+                self.throttle.warn(f'type {topic}', f'cannot record {topic} ({msgtype}): {err}')
+                continue
+            self.subs[topic] = self.create_subscription(
+                cls, topic, lambda raw, t=topic: self._on_message(t, raw),
+                compatible_qos([i.qos_profile for i in infos]), raw=True)
+            self.pending.remove(topic)
+            self.get_logger().info(f'recording {topic} ({msgtype}) from {len(infos)} '
+                                   f'publisher(s)')
+        if not self.pending and self.diag.message.startswith('waiting'):
+            self.diag.set_level(common.OK, f'recording to {self.writer.path}')
+
+    def _on_message(self, topic, raw):
+        self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
+        self.received += 1
+        self.diag.count_in(topic)
+
+    def _on_param_event(self, event: ParameterEvent):
+        node = event.node.lstrip('/')
+        values = self.node_params.setdefault(node, {})
+        for p in list(event.new_parameters) + list(event.changed_parameters):
+            value = _param_value(p.value)
+            if node == 'observer' and p.name == 'observer_type' and \
+                    values.get('observer_type') != value:
+                t = self.get_clock().now().nanoseconds
+                self.observer_changes.append([t, value])
+                if topics.META_OBSERVER_TYPE not in self.writer.custom:
+                    self.writer.set_custom(topics.META_OBSERVER_TYPE, value)
+            values[p.name] = value
+        if node == 'reference' and topics.META_PERIOD not in self.writer.custom:
+            try:
+                period = P.reference_period({k: v for k, v in values.items()
+                                             if k in P.spec_map('reference')})
+            except ValueError:
+                period = None
+            if period:
+                self.writer.set_custom(topics.META_PERIOD, repr(period))
+
+    def _status(self):
+        out = {'bag': str(self.writer.path), 'messages': self.received,
+               'waiting_for': ', '.join(self.pending) or '-'}
+        out.update({f'count {t}': n for t, n in self.writer.counts.items()})
+        return out
+
+    def shutdown(self):
+        """Store the parameters seen and close the bag (writes metadata.yaml)."""
+        if self.writer.closed:
+            return
+        if self.node_params:
+            self.writer.set_custom(topics.META_PARAMETERS,
+                                   json.dumps(self.node_params, sort_keys=True, default=str))
+        if len(self.observer_changes) > 1:
+            self.writer.set_custom(topics.META_OBSERVER_CHANGES,
+                                   json.dumps(self.observer_changes))
+        self.writer.close()
+        counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts.items())
+        print(f'[INFO] [recorder]: closed {self.writer.path} ({counts})', flush=True)
+
+
+def main(args=None):
+    """
+    Console-script entry point: ``ros2 run ftdob_ros recorder``.
+
+    SIGINT and SIGTERM are handled here (not by rclpy) so that the messages already
+    received are drained into the bag before it is closed.
+    """
+    stop = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
+    node = None
+    code = 0
+    try:
+        node = RecorderNode()
+        executor = common.make_executor()
+        executor.add_node(node)
+        common.spin_forever(executor, should_stop=lambda: bool(stop), log=node.get_logger())
+        # drain: keep taking messages until nothing arrives for a moment
+        last = -1
+        while node.received != last:
+            last = node.received
+            for _ in range(3):
+                executor.spin_once(timeout_sec=0.05)
+    except (ValueError, OSError, BagError) as err:
+        print(f'[ERROR] [recorder]: {err}', flush=True)
+        code = 2
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.shutdown()
+            except Exception as err:  # noqa: BLE001
+                print(f'[ERROR] [recorder]: closing the bag failed: {err}', flush=True)
+                code = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    raise SystemExit(code)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,88 @@
+"""
+``reference``: the reference trajectory x1d(t) as a ROS node.
+
+Publishes /reference (trajectory_msgs/JointTrajectory with one point: positions [x1d],
+velocities [x1d'], accelerations [x1d''], header.stamp = the time it is for). In lockstep
+it answers each /clock tick; in realtime it publishes on its own timer at ``rate_hz``, with
+t measured from its first tick.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+from ftdob_ros import topics
+from ftdob_ros.core import params as P
+from ftdob_ros.core.timebase import ns_to_stamp
+from ftdob_ros.core.timebase import seconds
+from ftdob_ros.nodes import common
+from ftdob_ros.nodes import qos
+
+
+class ReferenceNode(Node):
+    """Reference generator node; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__('reference', **kwargs)
+        self.params = common.ParameterSet(self, 'reference', on_applied=self._on_params)
+        self.throttle = common.Throttle(self)
+        self.joint = self.params['joint_name']
+        self.lockstep = self.params['lockstep']
+        self.reference = P.build_reference(self.params.values)
+        self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
+        self.t0 = None
+        self.last_clock = None
+        if self.lockstep:
+            self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.CLOCK)
+        else:
+            self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._tick,
+                                           clock=common.steady_clock())
+        self.diag = common.Diagnostics(self, self._status)
+        self.diag.set_level(common.OK, 'running')
+        self.get_logger().info(f'reference {self.reference.params()}')
+
+    def _on_params(self, names):
+        self.reference = P.build_reference(self.params.values)
+        self.get_logger().info(f'reference now {self.reference.params()}')
+
+    def _on_clock(self, msg: ClockMsg):
+        self.diag.count_in(topics.CLOCK)
+        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if self.last_clock is not None and t_ns < self.last_clock:
+            self.throttle.warn('clock', 'the clock went backwards (plant restarted?)')
+        self.last_clock = t_ns
+        self._publish(t_ns, t_ns)
+
+    def _tick(self):
+        stamp = self.get_clock().now().nanoseconds
+        if self.t0 is None:
+            self.t0 = stamp
+        self._publish(stamp, stamp - self.t0)
+
+    def _publish(self, stamp_ns, t_ns):
+        r = self.reference.evaluate(seconds(t_ns), 2)
+        msg = JointTrajectory()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp(stamp_ns)
+        msg.joint_names = [self.joint]
+        msg.points = [JointTrajectoryPoint(positions=[r[0]], velocities=[r[1]],
+                                           accelerations=[r[2]])]
+        self.pub.publish(msg)
+        self.diag.count_out(topics.REFERENCE)
+
+    def _status(self):
+        return {'reference': self.reference.params()}
+
+    def shutdown(self):
+        """Nothing to flush."""
+
+
+def main(args=None):
+    """Console-script entry point: ``ros2 run ftdob_ros reference``."""
+    raise SystemExit(common.spin_node(ReferenceNode, args))
+
+
+if __name__ == '__main__':
+    main()
