@@ -90,6 +90,7 @@ class Monitor:
         self.levels = {}
         self.complete = None
         self.plant_status = {}
+        self.recorder_waiting = None   # topics the recorder has no publisher for yet
         self.states = []
         self.refs = {}
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
@@ -107,6 +108,9 @@ class Monitor:
             level = int.from_bytes(st.level, 'little') if isinstance(st.level, bytes) \
                 else int(st.level)
             values = {kv.key: kv.value for kv in st.values}
+            if st.name == 'recorder' and 'waiting_for' in values:
+                w = values['waiting_for']
+                self.recorder_waiting = set() if w == '-' else set(w.split(', '))
             if st.name == 'plant':
                 self.plant_status = values
                 if st.message.startswith('complete'):
@@ -174,13 +178,18 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
     if stats:
         samples = stats.get('samples', samples)
     lines.append(f'samples: {samples}   wall time: {wall_s:.2f} s')
-    if stats and stats.get('steps_per_s'):
+    lockstep = bool(node_params['plant'].get('lockstep', False))
+    if lockstep and stats and stats.get('steps_per_s'):
         lines.append(f'rate achieved: {stats["steps_per_s"]:.0f} steps/s (lockstep)')
     elif samples:
-        lines.append(f'rate achieved: {samples / wall_s:.0f} samples/s')
+        lines.append(f'rate achieved: {samples / wall_s:.0f} samples/s of wall time '
+                     f'(plant at {node_params["plant"].get("rate_hz", 1000.0):g} Hz)')
     if stats and stats.get('late_fraction') is not None:
-        lines.append(f'late commands: {100 * stats["late_fraction"]:.2f} %   latency p50 '
-                     f'{stats["latency_p50_ms"]:.3f} ms, p99 {stats["latency_p99_ms"]:.3f} ms')
+        lat = ''
+        if stats.get('latency_p50_ms') is not None:
+            lat = (f'   latency p50 {stats["latency_p50_ms"]:.3f} ms, '
+                   f'p99 {stats["latency_p99_ms"]:.3f} ms')
+        lines.append(f'late commands: {100 * stats["late_fraction"]:.2f} %{lat}')
     if t is not None and e is not None and period and e is not None and len(e) > 1:
         try:
             m = M.table1(t, e, period, 2)
@@ -215,6 +224,8 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
     stats_file = Path(tmp.name) / 'plant_stats.json'
     node_params = {k: dict(v) for k, v in node_params.items()}
     node_params['plant']['stats_file'] = str(stats_file)
+    # lockstep starts once every /joint_states subscriber of the graph is there
+    node_params['plant']['start_subscribers'] = 2 + bool(record) + bool(collect and not record)
     if record:
         rec = dict(node_params.get('recorder', {}))
         rec.update({'output': str(record), 'storage': storage, 'lockstep': lockstep,
@@ -282,11 +293,11 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
     t0 = time.monotonic()
     try:
         for name in names:
+            if name == 'plant' and 'recorder' in procs:
+                _wait_for_recorder(monitor, executor, never, procs, say)
             procs[name] = launcher.NodeProcess(
                 name, ['--ros-args', '--params-file', str(params_path)], env,
                 relay=None if quiet else say)
-            if name == 'recorder':
-                time.sleep(0.3)  # let it subscribe before data flows
         t_start = time.monotonic()
         while True:
             executor.spin_until_future_complete(never, timeout_sec=0.05)
@@ -343,6 +354,27 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
     del t0
     return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': monitor,
             'failed': failed}
+
+
+PLANT_TOPICS = {topics.JOINT_STATES, topics.TRUE_DISTURBANCE, topics.CLOCK}
+
+
+def _wait_for_recorder(monitor, executor, never, procs, say, timeout_s=30.0):
+    """
+    Before the plant starts: wait until the recorder is subscribed to every topic whose
+    publisher is already up (DDS discovery on a loaded host can take seconds), so that it
+    records the run from its first sample.
+    """
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        executor.spin_until_future_complete(never, timeout_sec=0.05)
+        waiting = monitor.recorder_waiting
+        if waiting is not None and waiting <= PLANT_TOPICS:
+            return
+        if not procs['recorder'].running:
+            return
+    say(f'bringup: the recorder still waits for {", ".join(sorted(waiting or []))} after '
+        f'{timeout_s:g} s; starting the plant anyway')
 
 
 def _run_composed(node_params, params_path, domain, say, timeout_s, collect):

@@ -56,12 +56,13 @@ class ControllerNode(Node):
         mirror = self.params['command_mirror_topic']
         self.pub_mirror = self.create_publisher(Float64MultiArray, mirror, qos.DATA_PUB) \
             if mirror else None
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, qos.DATA_SUB)
-        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference,
-                                 qos.DATA_SUB)
+        # lockstep answers every sample; realtime acts on the newest one only
+        sub_qos = qos.DATA_SUB if self.lockstep else qos.LATEST
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, sub_qos)
+        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, sub_qos)
         self.create_subscription(AccelStamped, topics.DISTURBANCE_ESTIMATE, self._on_estimate,
-                                 qos.DATA_SUB)
-        self.create_subscription(JointState, topics.STATE_ESTIMATE, self._on_xhat, qos.DATA_SUB)
+                                 sub_qos)
+        self.create_subscription(JointState, topics.STATE_ESTIMATE, self._on_xhat, sub_qos)
         self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, 'waiting for /joint_states')
         self.get_logger().info(f'backstepping {self.controller.gains()} on joint '

@@ -76,7 +76,8 @@ class PlantNode(Node):
             self._wait_timer = self.create_timer(0.05, self._lockstep_watch,
                                                  clock=common.steady_clock())
             self.diag.set_level(common.OK, 'lockstep: waiting for the graph')
-            self._publish_sample()
+            self._started = False
+            self._start_when_ready()
         else:
             self._t0_steady = None
             self._last_tick = None
@@ -199,7 +200,24 @@ class PlantNode(Node):
                                f'{seconds(self.t_ns):g} s of plant time{rate}')
         self.diag.set_level(common.OK, f'complete: {self.k} samples')
 
+    def _start_when_ready(self):
+        need = self.params['start_subscribers']
+        have = self.pub_state.get_subscription_count()
+        if have >= need:
+            self._started = True
+            self._publish_sample()
+        elif self._waiting_since is None:
+            self._waiting_since = common.now_steady_ns()
+
     def _lockstep_watch(self):
+        if not self._started:
+            self._start_when_ready()
+            waited = common.now_steady_ns() - self._waiting_since
+            if not self._started and waited > int(self.params['lockstep_timeout_s'] * 1e9):
+                self.throttle.warn('start', f'waiting for {self.params["start_subscribers"]} '
+                                            f'subscribers of {topics.JOINT_STATES} (have '
+                                            f'{self.pub_state.get_subscription_count()})')
+            return
         if self.complete or self._waiting_since is None:
             return
         waited = common.now_steady_ns() - self._waiting_since

@@ -33,3 +33,8 @@ CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+
+# realtime control inputs: only the newest sample matters (a backlog would only add delay)
+LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)

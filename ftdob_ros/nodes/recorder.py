@@ -149,6 +149,7 @@ class RecorderNode(Node):
             self.pending.remove(topic)
             self.get_logger().info(f'recording {topic} ({msgtype}) from {len(infos)} '
                                    f'publisher(s)')
+            self.diag.publish()  # bringup waits for the recorder to be subscribed
         if not self.pending and self.diag.message.startswith('waiting'):
             self.diag.set_level(common.OK, f'recording to {self.writer.path}')
 
