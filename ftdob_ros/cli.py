@@ -89,6 +89,7 @@ def cmd_bench(args) -> int:
         from ftdob_ros.graph import bench_graph
         figures = bench_graph.run(args)
         print(bench_graph.report(figures))
+        figures.pop('runs', None) if not args.json else None
     else:
         figures = bench.run(repeats=args.repeats)
         print(bench.report(figures))

@@ -147,9 +147,9 @@ CONTROLLER = COMMON + (
        'measured one'),
     _p('estimate_timeout_s', 0.05, 'Realtime: an estimate older than this is replaced by '
        'd_hat = 0 (the controller keeps working without the observer)', 's', 1e-6, 3600.0),
-    _p('reference_timeout_s', 0.5, 'Realtime: with no reference newer than this, hold the '
-       'position (command computed for x1d = x1, derivatives 0) and warn', 's', 1e-6,
-       3600.0),
+    _p('reference_timeout_s', 0.05, 'Realtime: the freshest reference is advanced to the '
+       'state\'s stamp by its derivatives; with none newer than this, hold the position '
+       '(x1d = the position at the loss, derivatives 0) and warn', 's', 1e-6, 3600.0),
     _p('command_mirror_topic', '', 'If set, also publish u as std_msgs/Float64MultiArray on '
        'this topic (for ros2_control forward command controllers)', read_only=True),
 ) + NOMINAL

@@ -14,6 +14,7 @@ import math
 import os
 import signal
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -261,7 +262,10 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
 
 
 def _interrupted():
+    """SIGINT/SIGTERM set a flag (main thread only; a bringup in a thread has none)."""
     flag = []
+    if threading.current_thread() is not threading.main_thread():
+        return flag, {}
 
     def handler(signum, frame):
         flag.append(signum)

@@ -50,6 +50,8 @@ class ControllerNode(Node):
                                         else 500_000_000)
         self._estimate_stale = False
         self._reference_lost = False
+        self._pending = None       # realtime: state waiting for its estimate
+        self._degraded = False     # realtime: observer late or gone, answer states at once
         self._hold = None
         self.last_latency_ns = None
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos.DATA_PUB)
@@ -109,6 +111,8 @@ class ControllerNode(Node):
         self._trim(self.estimates)
         if self.lockstep:
             self._try(stamp)
+        else:
+            self._realtime_input(stamp)
         return None
 
     def _on_xhat(self, msg: JointState):
@@ -123,6 +127,8 @@ class ControllerNode(Node):
         self._trim(self.xhats)
         if self.lockstep:
             self._try(stamp)
+        else:
+            self._realtime_input(stamp)
         return None
 
     def _on_state(self, msg: JointState, info=None):
@@ -150,7 +156,7 @@ class ControllerNode(Node):
         if self.lockstep:
             self._try(stamp)
         else:
-            self._compute_realtime(stamp, y)
+            self._realtime_state(stamp, y)
         return None
 
     # --- lockstep -----------------------------------------------------------------------
@@ -170,6 +176,33 @@ class ControllerNode(Node):
                 del buf[old]
 
     # --- realtime -----------------------------------------------------------------------
+    # The command for state k waits for the estimate (and state estimate) of k, which the
+    # observer sends right after the state. If state k+1 comes first, the observer is late
+    # or gone: from then on (degraded) each state is answered at once with the freshest
+    # estimate, until the observer answers the newest state again.
+    def _complete(self, stamp):
+        return stamp in self.estimates and (not self.use_xhat or stamp in self.xhats)
+
+    def _realtime_state(self, stamp, y):
+        if self._pending is not None and self._pending != stamp:
+            if not self._degraded:
+                self._degraded = True
+            self._pending = None
+        if self._degraded or self._complete(stamp):
+            self._compute_realtime(stamp, y)
+        else:
+            self._pending = stamp
+
+    def _realtime_input(self, stamp):
+        if self._degraded and stamp == self._newest_state():
+            self._degraded = False
+        if self._pending == stamp and self._complete(stamp):
+            self._pending = None
+            self._compute_realtime(stamp, self.states[stamp])
+
+    def _newest_state(self):
+        return max(self.states) if self.states else None
+
     def _freshest(self, buf, stamp):
         older = [s for s in buf if s <= stamp]
         return max(older) if older else None
@@ -248,6 +281,7 @@ class ControllerNode(Node):
 
     def _status(self):
         out = {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
+               'waiting_for_observer': not self._degraded,
                'estimate_stale': self._estimate_stale, 'reference_lost': self._reference_lost,
                'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
         out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})

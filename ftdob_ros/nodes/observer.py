@@ -14,8 +14,6 @@ estimate (bumpless). A time jump (stamps going backwards, or a gap longer than
 
 from __future__ import annotations
 
-import math
-
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -48,7 +46,9 @@ class ObserverNode(Node):
         self.pub_est = self.create_publisher(AccelStamped, topics.DISTURBANCE_ESTIMATE,
                                              qos.DATA_PUB)
         self.pub_xhat = self.create_publisher(JointState, topics.STATE_ESTIMATE, qos.DATA_PUB)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, qos.DATA_SUB)
+        # lockstep takes every sample; realtime never works through a stale backlog
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state,
+                                 qos.DATA_SUB if self.lockstep else qos.RECENT)
         self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, f'{self.observer.kind}: waiting for /joint_states')
         self.get_logger().info(f'observer {self.observer!r} on joint {self.joint!r}')

@@ -103,11 +103,12 @@ class PlantNode(Node):
         self.get_logger().info(f'parameters changed: {", ".join(names)}')
 
     # --- publishing ---------------------------------------------------------------------
-    def _publish_sample(self):
+    def _publish_sample(self, dt_ns=None):
         """Measure and publish sample k (state, true disturbance, clock)."""
         t = seconds(self.t_ns)
         x = self.plant.x
-        y = self.sensor.measure(x, seconds(self.dt_ns))
+        # the encoder's difference velocity divides by the time since the last count
+        y = self.sensor.measure(x, seconds(dt_ns if dt_ns is not None else self.dt_ns))
         self._y = y
         self._d = self.plant.lumped_disturbance(x, self.effort, t, self.nominal)  # (32)
         self._send()
@@ -270,12 +271,12 @@ class PlantNode(Node):
         if self.duration_ns is not None and self.t_ns >= self.duration_ns:
             self._finish()
             return
-        self._publish_realtime(now)
+        self._publish_realtime(now, int(elapsed))
 
-    def _publish_realtime(self, now):
+    def _publish_realtime(self, now, elapsed_ns=None):
         """Realtime: stamp sample k with ROS time (the plant time drives the profiles)."""
         self.stamp_ns = self.get_clock().now().nanoseconds
-        self._publish_sample()
+        self._publish_sample(elapsed_ns)
 
     # --- diagnostics and shutdown -------------------------------------------------------
     def _status(self):

@@ -116,8 +116,13 @@ class RecorderNode(Node):
                                 flush_period_s=self.params['flush_period_s'], custom=custom)
         self.pending = list(dict.fromkeys(self.params['topics']))
         self.subs = {}
-        self.node_params = {}         # node -> {param: value} seen on /parameter_events
+        # node -> {param: value}: from run_config, then as seen on /parameter_events
+        self.node_params = {n: dict(p) for n, p in
+                            self.run_config.get('parameters', {}).items()}
         self.observer_changes = []    # [t_ns, observer_type]
+        initial = self.node_params.get('observer', {}).get('observer_type')
+        if initial:
+            self.observer_changes.append([self.get_clock().now().nanoseconds, initial])
         self.received = 0
         self.create_subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
                                  QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))

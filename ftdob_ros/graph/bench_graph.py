@@ -1,0 +1,93 @@
+"""
+``ftdob bench --graph``: the ROS graph's timing, medians of several runs (never asserted).
+
+- lockstep: steps per second of the dc_motor scenario through the four node processes,
+  and the same nodes composed in one process;
+- realtime at 1000 Hz and 500 Hz: the fraction of samples whose command had not arrived
+  when the next sample was due (late), and the latency from publishing a state to
+  receiving its command at the plant (p50, p99);
+- tracking: Me of a realtime run against the lockstep one (10 s each).
+"""
+
+from __future__ import annotations
+
+import statistics
+
+from ftdob_ros.graph import config
+from ftdob_ros.graph.bringup import apply_overrides
+from ftdob_ros.graph.bringup import bringup
+
+
+def _params(args, **overrides):
+    params = config.load_params_file(args.params) if getattr(args, 'params', None) \
+        else config.scenario_node_params('dc_motor')
+    return apply_overrides(params, **overrides)
+
+
+def _run(params, say, **kw):
+    result = bringup(params, say=say, quiet=True, timeout_s=300.0, **kw)
+    if result['code'] != 0:
+        raise RuntimeError('a benchmark run failed:\n' + '\n'.join(result['summary']))
+    return result
+
+
+def _median(values):
+    values = [v for v in values if v is not None]
+    return statistics.median(values) if values else None
+
+
+def run(args, say=print) -> dict:
+    """All graph figures; returns the JSON-shaped dict."""
+    repeats = max(1, int(getattr(args, 'repeats', 3)))
+    duration = getattr(args, 'duration', None) or 5.0
+    quiet = [].append
+    out = {'lockstep': {}, 'realtime': {}, 'tracking': {}, 'runs': {}}
+    say(f'lockstep, 4 processes, {repeats} x {duration:g} s ...')
+    rates = [_run(_params(args, lockstep=True, duration=duration), quiet,
+                  collect=False)['stats']['steps_per_s'] for _ in range(repeats)]
+    out['lockstep']['steps_per_s'] = _median(rates)
+    out['runs']['lockstep'] = rates
+    say('lockstep, composed ...')
+    rates = [_run(_params(args, lockstep=True, duration=duration), quiet, collect=False,
+                  compose=True)['stats']['steps_per_s'] for _ in range(repeats)]
+    out['lockstep']['composed_steps_per_s'] = _median(rates)
+    out['runs']['composed'] = rates
+    for hz in (1000, 500):
+        say(f'realtime at {hz} Hz, {repeats} x {duration:g} s ...')
+        stats = []
+        for _ in range(repeats):
+            p = _params(args, lockstep=False, duration=duration,
+                        sets=[f'plant.rate_hz={float(hz)}', f'reference.rate_hz={float(hz)}'])
+            stats.append(_run(p, quiet, collect=False)['stats'])
+        out['realtime'][str(hz)] = {
+            'late_fraction': _median([s['late_fraction'] for s in stats]),
+            'latency_p50_ms': _median([s['latency_p50_ms'] for s in stats]),
+            'latency_p99_ms': _median([s['latency_p99_ms'] for s in stats]),
+        }
+        out['runs'][f'realtime_{hz}'] = stats
+    say('tracking: Me of realtime (1000 Hz) against lockstep, 10 s each ...')
+    for mode, lockstep in (('lockstep', True), ('realtime', False)):
+        result = _run(_params(args, lockstep=lockstep, duration=10.0), quiet, collect=True)
+        line = [ln for ln in result['summary'] if ln.startswith('Me = ')]
+        out['tracking'][mode] = float(line[0].split()[2]) if line else None
+    return out
+
+
+def report(f: dict) -> str:
+    """Human-readable figures."""
+    lk = f['lockstep']
+    lines = ['ROS graph (dc_motor scenario):',
+             f'  lockstep, 4 processes : {lk["steps_per_s"]:.0f} steps/s (median; runs '
+             f'{", ".join(f"{v:.0f}" for v in f["runs"]["lockstep"])})',
+             f'  lockstep, composed    : {lk["composed_steps_per_s"]:.0f} steps/s']
+    for hz, r in f['realtime'].items():
+        p50 = r['latency_p50_ms']
+        p99 = r['latency_p99_ms']
+        lines.append(f'  realtime {hz:>4} Hz      : late {100 * r["late_fraction"]:.2f} %, latency '
+                     f'p50 {p50:.3f} ms, p99 {p99:.3f} ms' if p50 is not None else
+                     f'  realtime {hz} Hz: late {100 * r["late_fraction"]:.2f} %')
+    t = f['tracking']
+    if t.get('lockstep') is not None and t.get('realtime') is not None:
+        lines.append(f'  Me (last 2 periods of 10 s): lockstep {t["lockstep"]:.4f} rad, '
+                     f'realtime {t["realtime"]:.4f} rad')
+    return '\n'.join(lines)

@@ -1,0 +1,182 @@
+"""
+The graph of DESIGN.md on a ROS 2 install: the nodes ``ftdob bringup`` starts, in its order.
+
+Use, after ``colcon build`` and sourcing the install::
+
+    ros2 launch ftdob_ros ftdob.launch.py observer_type:=eso
+    ros2 launch ftdob_ros ftdob.launch.py params_file:=config/paper_simulation.yaml \\
+        lockstep:=true record:=runs/eso
+
+Arguments (empty means: keep what the params file says):
+
+- ``params_file``: one parameter file for all nodes (default: the installed
+  share/ftdob_ros/config/dc_motor.yaml).
+- ``observer_type``: ftdob, ftdob_sign, ldob, eso or none.
+- ``lockstep``: true or false, on every node (use_sim_time follows it).
+- ``duration_s``: plant time after which the plant reports the run complete.
+- ``record``: a bag directory (must not exist); the recorder runs only if it is given.
+- ``storage``: mcap (default) or sqlite3, the bag's storage format.
+
+Each node gets ``parameters=[params_file, {overrides}]``; the overrides are checked against
+the nodes' specs before anything starts, as ``ftdob bringup`` checks them. Unlike bringup,
+ros2 launch does not stop the graph when the plant reports the run complete: Ctrl-C does.
+
+The node list comes from ftdob_ros.topics.NODES, and launch/launch_ros are imported only in
+generate_launch_description(), so this file also imports (for node_names) where they are
+not installed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from ftdob_ros import topics
+
+PACKAGE = 'ftdob_ros'
+DEFAULT_CONFIG = 'dc_motor.yaml'
+
+
+class LaunchArgumentError(ValueError):
+    """A launch argument (or the params file it names) cannot describe the graph."""
+
+
+def node_names(record: bool) -> list[str]:
+    """The nodes this launch starts, in ``ftdob bringup``'s order (the recorder if recording)."""
+    return [name for name in topics.NODES if record or name != 'recorder']
+
+
+def default_params_file() -> str:
+    """The installed share/ftdob_ros/config/dc_motor.yaml (the source tree's, uninstalled)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        from ament_index_python.packages import PackageNotFoundError
+    except ImportError:
+        share = None
+    else:
+        try:
+            share = get_package_share_directory(PACKAGE)
+        except (PackageNotFoundError, OSError):  # not installed, or no AMENT_PREFIX_PATH
+            share = None
+    if share is None:
+        # installed, this file is share/ftdob_ros/launch/: config/ is its sibling either way
+        share = str(Path(__file__).resolve().parent.parent)
+    return os.path.join(share, 'config', DEFAULT_CONFIG)
+
+
+def _parse_bool(name: str, text: str) -> bool:
+    value = text.strip().lower()
+    if value not in ('true', 'false'):
+        raise LaunchArgumentError(f'{name}:={text!r}: expected true or false')
+    return value == 'true'
+
+
+def node_overrides(params_file, *, observer_type: str = '', lockstep: str = '',
+                   duration_s: str = '', record: str = '', storage: str = 'mcap') -> dict:
+    """
+    The parameters each node gets on top of ``params_file``, from the launch arguments.
+
+    Parameters
+    ----------
+    params_file : str or os.PathLike
+        The one parameter file of all nodes.
+    observer_type, lockstep, duration_s, record, storage : str
+        The launch arguments as given; an empty string leaves the file's value.
+
+    Returns
+    -------
+    dict
+        {node name: {parameter: value}} for every node of ``node_names(bool(record))``.
+
+    Raises
+    ------
+    LaunchArgumentError
+        The file or an argument is invalid (the message names it); nothing is started.
+    """
+    from ftdob_ros.graph import bringup
+    from ftdob_ros.graph import config
+
+    lock = _parse_bool('lockstep', lockstep) if lockstep.strip() else None
+    try:
+        duration = float(duration_s) if duration_s.strip() else None
+    except ValueError as err:
+        raise LaunchArgumentError(f'duration_s:={duration_s!r}: expected seconds') from err
+    try:
+        node_params = config.load_params_file(params_file)
+        node_params = bringup.apply_overrides(node_params, observer=observer_type or None,
+                                              lockstep=lock, duration=duration)
+    except (config.ConfigError, bringup.BringupError) as err:
+        raise LaunchArgumentError(str(err)) from err
+    effective_lockstep = bool(node_params['plant'].get('lockstep', False))
+    out = {name: {} for name in node_names(bool(record))}
+    if observer_type:
+        out['observer']['observer_type'] = observer_type
+    for name, params in out.items():
+        if lock is not None or name == 'recorder':
+            params['lockstep'] = effective_lockstep
+            params['use_sim_time'] = effective_lockstep
+    if duration is not None:
+        out['plant']['duration_s'] = duration
+    # lockstep: the first sample waits for every /joint_states subscriber (observer,
+    # controller and the recorder), so that nothing of the run is lost
+    out['plant']['start_subscribers'] = 2 + bool(record)
+    if record:
+        output = os.path.abspath(record)
+        if os.path.exists(output):
+            raise LaunchArgumentError(f'record:={record}: {output} exists already: a bag is '
+                                      f'never overwritten')
+        recorder = dict(node_params.get('recorder', {}))
+        recorder.update({'output': output, 'storage': storage,
+                         'lockstep': effective_lockstep})
+        node_params['recorder'] = recorder
+        try:
+            node_params = bringup.apply_overrides(node_params)
+        except bringup.BringupError as err:
+            raise LaunchArgumentError(str(err)) from err
+        run_config = bringup.run_config(node_params, params_file=params_file)
+        out['recorder'].update({'output': output, 'storage': storage,
+                                'run_config': json.dumps(run_config)})
+    return out
+
+
+def _launch_setup(context):
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    def arg(name):
+        return LaunchConfiguration(name).perform(context)
+
+    params_file = arg('params_file')
+    overrides = node_overrides(params_file, observer_type=arg('observer_type'),
+                               lockstep=arg('lockstep'), duration_s=arg('duration_s'),
+                               record=arg('record'), storage=arg('storage'))
+    return [Node(package=PACKAGE, executable=name, name=name, output='screen',
+                 parameters=[params_file, overrides[name]])
+            for name in node_names(bool(arg('record')))]
+
+
+def generate_launch_description():
+    """The graph: arguments, then one Node per entry of node_names(record)."""
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument
+    from launch.actions import OpaqueFunction
+
+    return LaunchDescription([
+        DeclareLaunchArgument('params_file', default_value=default_params_file(),
+                              description='Parameter file of all nodes'),
+        DeclareLaunchArgument('observer_type', default_value='',
+                              description='ftdob, ftdob_sign, ldob, eso or none (empty: the '
+                                          'params file\'s)'),
+        DeclareLaunchArgument('lockstep', default_value='',
+                              description='true or false on every node (empty: the params '
+                                          'file\'s)'),
+        DeclareLaunchArgument('duration_s', default_value='',
+                              description='Plant time of the run [s] (empty: the params '
+                                          'file\'s)'),
+        DeclareLaunchArgument('record', default_value='',
+                              description='Bag directory to record to (empty: no recorder)'),
+        DeclareLaunchArgument('storage', default_value='mcap', choices=['mcap', 'sqlite3'],
+                              description='Storage format of the bag'),
+        OpaqueFunction(function=_launch_setup),
+    ])

@@ -1,0 +1,116 @@
+"""
+launch/ftdob.launch.py starts the nodes ``ftdob bringup`` starts, in the same order, with
+the same effective parameters; no process is started here.
+"""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from ftdob_ros import topics
+from ftdob_ros.graph import bringup
+from ftdob_ros.graph import config
+
+ROOT = Path(__file__).resolve().parent.parent
+LAUNCH_FILE = ROOT / 'launch' / 'ftdob.launch.py'
+PARAMS_FILE = ROOT / 'config' / 'dc_motor.yaml'
+
+
+def load_launch_module():
+    """launch/ftdob.launch.py as a module (as ros2 launch loads it: by path)."""
+    spec = importlib.util.spec_from_file_location('ftdob_launch', LAUNCH_FILE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def bringup_names(record: bool) -> list:
+    """The nodes bringup starts: [n for n in topics.NODES if n in node_params]."""
+    node_params = config.load_params_file(PARAMS_FILE)
+    node_params = bringup.apply_overrides(node_params)
+    if record:
+        node_params['recorder'] = {}
+    else:
+        node_params.pop('recorder', None)
+    return [n for n in topics.NODES if n in node_params]
+
+
+@pytest.mark.parametrize('record', [False, True])
+def test_node_names_are_the_nodes_bringup_starts(record):
+    module = load_launch_module()
+    assert module.node_names(record) == bringup_names(record)
+    assert module.node_names(record) == [n for n in topics.NODES if record or n != 'recorder']
+
+
+def test_default_params_file_is_dc_motor():
+    path = Path(load_launch_module().default_params_file())
+    assert path.name == 'dc_motor.yaml'
+    assert path.is_file()
+
+
+def test_overrides_give_the_parameters_bringup_runs_with(tmp_path):
+    """File + launch overrides, per node, equal bringup's merged params for the same args."""
+    module = load_launch_module()
+    bag = tmp_path / 'bag'
+    overrides = module.node_overrides(PARAMS_FILE, observer_type='eso', lockstep='false',
+                                      duration_s='2.5', record=str(bag))
+    assert list(overrides) == module.node_names(True)
+    from_file = config.load_params_file(PARAMS_FILE)
+    expected = bringup.apply_overrides(from_file, observer='eso', lockstep=False, duration=2.5)
+    for name in ('plant', 'observer', 'controller', 'reference'):
+        got = dict(from_file[name])
+        got.update({k: v for k, v in overrides[name].items() if k != 'use_sim_time'})
+        got.pop('start_subscribers', None)  # bringup's own, set when it runs
+        assert got == expected[name], name
+        assert overrides[name]['use_sim_time'] is False
+    assert overrides['plant']['start_subscribers'] == 3
+    assert overrides['recorder']['output'] == str(bag)
+    assert overrides['recorder']['lockstep'] is False
+    # nothing given: only what bringup always sets
+    plain = module.node_overrides(PARAMS_FILE)
+    assert plain == {'reference': {}, 'observer': {}, 'controller': {},
+                     'plant': {'start_subscribers': 2}}
+
+
+@pytest.mark.parametrize('kwargs, words', [
+    ({'observer_type': 'kalman'}, 'observer_type'),
+    ({'lockstep': 'maybe'}, 'lockstep'),
+    ({'duration_s': 'long'}, 'duration_s'),
+    ({'record': '.'}, 'exists already'),
+])
+def test_invalid_arguments_are_refused_with_a_reason(kwargs, words):
+    module = load_launch_module()
+    with pytest.raises(module.LaunchArgumentError, match=words):
+        module.node_overrides(PARAMS_FILE, **kwargs)
+
+
+@pytest.mark.parametrize('record', [False, True])
+def test_launch_description_nodes(tmp_path, monkeypatch, record):
+    pytest.importorskip('launch_ros', reason='launch_ros is not installable here (not on PyPI)')
+    import tempfile
+
+    from launch import LaunchContext
+    from launch_ros.actions import Node
+
+    # launch_ros writes the dict parameters to temporary files: keep them in tmp_path
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    module = load_launch_module()
+    description = module.generate_launch_description()
+    context = LaunchContext()
+    context.launch_configurations['params_file'] = str(PARAMS_FILE)
+    if record:
+        context.launch_configurations['record'] = str(tmp_path / 'bag')
+    actions = []
+    for entity in description.entities:  # the arguments' defaults, then the OpaqueFunction
+        actions += entity.execute(context) or []
+    nodes = [a for a in actions if isinstance(a, Node)]
+    assert len(nodes) == len(actions)
+    expected = [n for n in topics.NODES if record or n != 'recorder']
+    assert [n.node_executable for n in nodes] == expected
+    assert all(n.node_package == 'ftdob_ros' for n in nodes)
+    names = []
+    for node in nodes:
+        node._perform_substitutions(context)  # node_name is known once substituted
+        names.append(node.node_name.lstrip('/'))
+    assert names == expected

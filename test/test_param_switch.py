@@ -1,0 +1,109 @@
+"""
+Switching observer_type through the parameter service while the graph runs, as
+`ros2 param set /observer observer_type eso` does.
+"""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+
+from ftdob_ros.bag.reader import read_run
+from ftdob_ros.graph import config
+from ftdob_ros.graph.bringup import apply_overrides
+from ftdob_ros.graph.bringup import bringup
+
+pytestmark = pytest.mark.graph
+
+SWITCHES = [(1.5, 'eso'), (3.0, 'ldob'), (4.5, 'ftdob_sign'), (6.0, 'ftdob')]
+
+
+class Client:
+    """A test-side node: /clock follower and parameter client of /observer."""
+
+    def __init__(self):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node('switch_test', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.clock_ns = -1
+        self.node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(depth=10))
+        self.cli = self.node.create_client(SetParameters, '/observer/set_parameters')
+
+    def _on_clock(self, msg):
+        self.clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+
+    def wait_clock(self, t_s, deadline_s=60.0):
+        end = time.monotonic() + deadline_s
+        while self.clock_ns < t_s * 1e9:
+            assert time.monotonic() < end, f'sim time did not reach {t_s} s'
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def set(self, name, value, deadline_s=10.0):
+        assert self.cli.wait_for_service(timeout_sec=deadline_s)
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        fut = self.cli.call_async(req)
+        self.executor.spin_until_future_complete(fut, timeout_sec=deadline_s)
+        assert fut.done(), 'no answer from /observer/set_parameters'
+        result = fut.result().results[0]
+        return result.successful, result.reason
+
+    def close(self):
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def test_observer_switch_is_bumpless_and_invalid_values_are_refused(tmp_path, domain_id):
+    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=7.0)
+    bag = tmp_path / 'switch'
+    box = {}
+    log = []
+    runner = threading.Thread(target=lambda: box.update(bringup(
+        params, record=bag, domain_id=domain_id, say=log.append, timeout_s=180.0)))
+    runner.start()
+    client = Client()
+    answers = []
+    try:
+        for t_s, kind in SWITCHES:
+            client.wait_clock(t_s)
+            answers.append((kind, client.set('observer_type', kind)))
+            if kind == 'ldob':
+                answers.append(('kalman', client.set('observer_type', 'kalman')))
+                answers.append(('r2<0', client.set('ftdob.r2', -1.0)))
+                answers.append(('k=0', client.set('ldob.k', 0.0)))
+                answers.append(('c int', client.set('ftdob.c', 3)))
+    finally:
+        client.close()
+        runner.join(timeout=240.0)
+    assert box.get('code') == 0, '\n'.join(log[-40:])
+    got = dict((k, a) for k, a in answers)
+    for _, kind in SWITCHES:
+        assert got[kind] == (True, ''), (kind, got[kind])
+    for bad in ('kalman', 'r2<0', 'k=0', 'c int'):
+        ok, reason = got[bad]
+        assert not ok and reason, (bad, got[bad])
+    assert 'observer_type' in got['kalman'][1]
+
+    run = read_run(bag)
+    changes = run.meta['observer_changes']
+    assert [c[1] for c in changes] == ['ftdob'] + [k for _, k in SWITCHES]
+    d_hat, t = run.d_hat, run.t
+    step = np.abs(np.diff(d_hat))   # step[k-1] = |d_hat_k - d_hat_{k-1}|
+    for t_ns, kind in changes[1:]:
+        k = int(np.searchsorted(run.t_ns, t_ns))
+        around = step[k - 30:k + 30]           # the switch lands in here
+        before = step[k - 130:k - 30]          # the estimate's own change before it
+        assert around.max() <= 1.5 * before.max() + 0.05, \
+            (kind, around.max(), before.max())
+    # tracking stays bounded through all switches
+    assert np.isfinite(run.e).all() and np.max(np.abs(run.e[t > 1.0])) < 20.0
