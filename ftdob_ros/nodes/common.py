@@ -6,6 +6,7 @@ Jazzy main() shape.
 
 from __future__ import annotations
 
+import json
 import math
 import signal
 import time
@@ -269,6 +270,11 @@ class Diagnostics:
         self._last_counts = ({}, {})
         self._last_t = time.monotonic()
         self.timer = node.create_timer(period_s, self.publish, clock=steady_clock())
+
+    def log_totals(self):
+        """One log line with the messages published per topic (JSON), at shutdown."""
+        print(f'[INFO] [{self.node.get_name()}]: published {json.dumps(self.counts_out)}',
+              flush=True)
 
     def count_in(self, topic: str):
         self.counts_in[topic] = self.counts_in.get(topic, 0) + 1

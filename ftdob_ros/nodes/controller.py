@@ -277,6 +277,7 @@ class ControllerNode(Node):
         self.pub_cmd.publish(msg)
         if self.pub_mirror is not None:
             self.pub_mirror.publish(Float64MultiArray(data=[u]))
+            self.diag.count_out(self.params['command_mirror_topic'])
         self.diag.count_out(topics.JOINT_COMMANDS)
 
     def _status(self):
@@ -288,7 +289,8 @@ class ControllerNode(Node):
         return out
 
     def shutdown(self):
-        """Nothing to flush."""
+        """Report what was published."""
+        self.diag.log_totals()
 
 
 def main(args=None):

@@ -122,6 +122,7 @@ class ObserverNode(Node):
         xs.velocity = [float(x_hat[1])]
         self.pub_xhat.publish(xs)
         self.diag.count_out(topics.DISTURBANCE_ESTIMATE)
+        self.diag.count_out(topics.STATE_ESTIMATE)
 
     def _status(self):
         out = {'observer_type': self.observer.kind, 'estimate': self.observer.estimate,
@@ -134,7 +135,8 @@ class ObserverNode(Node):
         return out
 
     def shutdown(self):
-        """Nothing to flush."""
+        """Report what was published."""
+        self.diag.log_totals()
 
 
 def main(args=None):

@@ -135,6 +135,9 @@ class PlantNode(Node):
         if len(self._published_at) > 10000:  # commands that never came
             self._published_at.clear()
         self.diag.count_out(topics.JOINT_STATES)
+        self.diag.count_out(topics.TRUE_DISTURBANCE)
+        if self.pub_clock is not None:
+            self.diag.count_out(topics.CLOCK)
         self._waiting_since = common.now_steady_ns()
 
     # --- commands -----------------------------------------------------------------------
@@ -306,7 +309,8 @@ class PlantNode(Node):
                 'steps_per_s': self.steps_per_s}
 
     def shutdown(self):
-        """Write the statistics file if asked to."""
+        """Report what was published; write the statistics file if asked to."""
+        self.diag.log_totals()
         path = self.params['stats_file']
         if path:
             with open(path, 'w') as fh:

@@ -76,7 +76,8 @@ class ReferenceNode(Node):
         return {'reference': self.reference.params()}
 
     def shutdown(self):
-        """Nothing to flush."""
+        """Report what was published."""
+        self.diag.log_totals()
 
 
 def main(args=None):

@@ -1,0 +1,175 @@
+"""The recorder node writing real bags of the running graph, and `ftdob analyze` of them."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from ftdob_ros import topics
+from ftdob_ros.bag.reader import read_run
+from ftdob_ros.graph import config
+from ftdob_ros.graph import launcher
+from ftdob_ros.graph.bringup import apply_overrides
+from graph_helpers import run_graph
+
+pytestmark = pytest.mark.graph
+
+
+def _published(log_lines):
+    """{topic: count} from the nodes' 'published {...}' shutdown lines."""
+    total = {}
+    for line in log_lines:
+        if ']: published {' in line:
+            counts = json.loads(line.split(']: published ', 1)[1])
+            for t, n in counts.items():
+                total[t] = total.get(t, 0) + n
+    return total
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_lockstep_bag_has_every_message_with_metadata(tmp_path, domain_id, storage):
+    result, run = run_graph(tmp_path, domain_id, observer='ldob', duration=1.0,
+                            storage=storage)
+    published = _published(result['log'])
+    meta = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    info = meta['rosbag2_bagfile_information']
+    recorded = {t['topic_metadata']['name']: t['message_count']
+                for t in info['topics_with_message_count']}
+    for topic in topics.RECORDED:
+        assert recorded[topic] == published[topic], (topic, recorded, published)
+    assert recorded[topics.JOINT_STATES] >= 1000
+    assert info['storage_identifier'] == storage
+    for t in info['topics_with_message_count']:
+        md = t['topic_metadata']
+        assert md['type'] == topics.MSG_TYPES[md['name']]
+        assert md['offered_qos_profiles'], md['name']
+        assert md['offered_qos_profiles'][0]['reliability'] == 'reliable'
+    custom = info['custom_data']
+    assert custom[topics.META_OBSERVER_TYPE] == 'ldob'
+    assert float(custom[topics.META_PERIOD]) == 2.0
+    cfg = json.loads(custom[topics.META_RUN_CONFIG])
+    assert cfg['scenario'] == 'dc_motor' and cfg['parameters']['observer']['ldob.k'] == 12.0
+    # message definitions and stamps, read back by AnyReader in a fresh process
+    code = (
+        'import sys, json\n'
+        'from pathlib import Path\n'
+        'from rosbags.highlevel import AnyReader\n'
+        'from rosbags.typesys import Stores, get_typestore\n'
+        'with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_JAZZY))'
+        ' as r:\n'
+        '    defs = {c.topic: bool(c.msgdef.data) for c in r.connections}\n'
+        '    stamps = [r.deserialize(raw, c.msgtype).header.stamp.nanosec for c, t, raw in\n'
+        '              r.messages([c for c in r.connections if c.topic == "/joint_states"])]\n'
+        'print(json.dumps({"defs": defs, "stamps": stamps[:5]}))\n')
+    out = subprocess.run([sys.executable, '-c', code, str(tmp_path / 'bag')],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert all(got['defs'].values()) and set(got['defs']) >= set(topics.RECORDED)
+    assert got['stamps'][:3] == [0, 1_000_000, 2_000_000]  # header stamps, not receive times
+    assert run.t_ns[:3].tolist() == [0, 1_000_000, 2_000_000]
+
+
+def _start_graph(tmp_path, domain_id, storage):
+    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=60.0)
+    params['plant']['start_subscribers'] = 3
+    params['recorder'] = {'output': str(tmp_path / 'bag'), 'storage': storage,
+                          'lockstep': True, 'flush_period_s': 0.2,
+                          'run_config': json.dumps({'scenario': 'dc_motor',
+                                                    'parameters': params})}
+    path = tmp_path / 'params.yaml'
+    path.write_text(config.dump_params(params))
+    env = launcher.graph_env(domain_id)
+    lines = []
+    procs = {}
+    for name in topics.NODES:
+        procs[name] = launcher.NodeProcess(name, ['--ros-args', '--params-file', str(path)],
+                                           env, relay=lines.append)
+    return procs, lines
+
+
+def _wait_for_samples(tmp_path, n, procs, deadline_s=60.0):
+    """Wait until the recorded storage file holds roughly n samples (about 300 bytes each)."""
+    end = time.monotonic() + deadline_s
+    bag = tmp_path / 'bag'
+    while time.monotonic() < end:
+        files = list(bag.glob('*.mcap')) + list(bag.glob('*.db3'))
+        if files and files[0].stat().st_size > n * 300:
+            return
+        assert all(p.running for p in procs.values()), 'a node died'
+        time.sleep(0.1)
+    raise AssertionError('the recording did not grow')
+
+
+def _stop(procs, skip=()):
+    for name in ('plant', 'controller', 'observer', 'reference', 'recorder'):
+        if name in skip:
+            continue
+        p = procs[name]
+        p.interrupt()
+        assert p.wait(20.0) is not None, f'{name} did not stop'
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigterm_closes_the_bag(tmp_path, domain_id, storage):
+    procs, lines = _start_graph(tmp_path, domain_id, storage)
+    try:
+        _wait_for_samples(tmp_path, 1500, procs)
+        rec = procs['recorder']
+        os.killpg(rec.proc.pid, signal.SIGTERM)
+        assert rec.wait(20.0) == 0, '\n'.join(lines[-20:])
+    finally:
+        _stop(procs, skip=('recorder',))
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists()
+    run = read_run(tmp_path / 'bag')
+    assert not run.meta.get('recovered')
+    assert run.t_ns.size > 500
+    assert np.isfinite(run.e).all()
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigkill_leaves_a_recoverable_bag(tmp_path, domain_id, storage):
+    procs, lines = _start_graph(tmp_path, domain_id, storage)
+    try:
+        _wait_for_samples(tmp_path, 2500, procs)
+        time.sleep(0.5)
+        procs['recorder'].kill()
+    finally:
+        _stop(procs, skip=('recorder',))
+    assert not (tmp_path / 'bag' / 'metadata.yaml').exists()
+    out = subprocess.run([sys.executable, '-m', 'ftdob_ros.cli', 'analyze',
+                          str(tmp_path / 'bag')], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert 'Traceback' not in out.stdout + out.stderr
+    assert 'recover' in (out.stdout + out.stderr).lower()
+    run = read_run(tmp_path / 'bag')
+    assert run.meta['recovered'] and run.t_ns.size > 1000
+    assert run.label == 'ftdob'
+
+
+def test_analyze_of_a_lockstep_bag_equals_analyze_of_ftdob_sim(tmp_path, domain_id):
+    _, run = run_graph(tmp_path, domain_id, observer='eso', duration=4.2)
+    npz = tmp_path / 'sim.npz'
+    sim = subprocess.run([sys.executable, '-m', 'ftdob_ros.cli', 'sim', 'dc_motor', '--observer',
+                          'eso', '--duration', '4.2', '--out', str(npz)], capture_output=True,
+                         text=True, timeout=120)
+    assert sim.returncode == 0, sim.stderr
+    out = subprocess.run([sys.executable, '-m', 'ftdob_ros.cli', 'analyze', str(tmp_path / 'bag'),
+                          str(npz), '--format', 'json'], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert len(rows) == 2
+    a, b = rows.values()
+    keys = [k for k, v in a.items() if isinstance(v, float)]
+    assert 'max_abs_error' in keys and 'est_rms' in keys and 'u_total_variation' in keys
+    for k in keys:
+        if np.isnan(a[k]) and np.isnan(b[k]):
+            continue
+        assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12), k
