@@ -88,6 +88,22 @@ def read_run(path, *, joint_name: str | None = None) -> RunSeries:
 
 # -- loading (indexed or recovered) ------------------------------------------------------
 
+def read_messages(path) -> dict:
+    """
+    The decoded messages of the data topics of a bag (recovered if it was killed), in
+    recording order: {topic: [message, ...]}.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path} does not exist')
+    return dict(_load(path).messages)
+
+
+def header_stamp(msg) -> int:
+    """Header stamp of a decoded message [ns]."""
+    return _stamp(msg)
+
+
 class _Loaded:
     """What a storage gave: decoded data-topic messages and the bag's bookkeeping."""
 

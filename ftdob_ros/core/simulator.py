@@ -8,7 +8,8 @@ the nodes do one message at a time:
 2. the true lumped disturbance d(x_k, u_{k-1}, t_k) (32) is evaluated (plant node),
 3. the reference gives (x1d, ..., x1d^(n)) at t_k (reference node),
 4. the observer integrates over (t_{k-1}, t_k] with u_{k-1} held and returns d_hat_k
-   (observer node),
+   (observer node); at k = 0 it starts from the measurement with d_hat = 0 (bumpless: a
+   node restarted next to a running motor does the same),
 5. the controller computes u_k from the measured state (or the ESO's state estimate, C3),
    the reference and d_hat_k (controller node); an open-loop run uses u_k = u(t_k),
 6. the plant saturates u_k and integrates to t_{k+1} with RK4 substeps (plant node).
@@ -224,7 +225,11 @@ def run(*, plant: Plant, nominal, observer, dt_ns: int, steps: int, controller=N
         x = plant.x
         y = sensor.measure(x, dt)                                   # 1
         d = plant.lumped_disturbance(x, effort, t, nominal)         # 2, (32)
-        d_hat = observer.update(y, effort, dt)                      # 4
+        if k == 0:
+            observer.reset(y, 0.0)                                  # 4: start at the measurement
+            d_hat = observer.estimate
+        else:
+            d_hat = observer.update(y, effort, dt)                  # 4
         if controller is not None:
             r = reference.evaluate(t, n)                            # 3
             u_cmd = controller.command(control_state(y, observer, use_state_estimate),

@@ -91,9 +91,14 @@ class ObserverNode(Node):
             self.throttle.warn('reset', f'{why}: observer restarted')
             self.observer.reset()
             self._last = None
-        dt = seconds(stamp - self._last[0]) if self._last is not None else 1.0
         try:
-            d_hat = self.observer.update(y, u, dt)
+            if self._last is None:
+                # first sample (start, restart, time jump): start from the measurement with
+                # d_hat = 0, exactly as the offline simulator does at k = 0
+                self.observer.reset(y, 0.0)
+                d_hat = self.observer.estimate
+            else:
+                d_hat = self.observer.update(y, u, seconds(stamp - self._last[0]))
         except ValueError as err:
             return self.rejections.reject(topics.JOINT_STATES, str(err))
         x_hat = state_estimate(y, self.observer)

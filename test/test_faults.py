@@ -1,0 +1,153 @@
+"""
+Faults with real processes in realtime: nodes killed and restarted, a stalled lockstep.
+"""
+
+import time
+
+import numpy as np
+import pytest
+
+from ftdob_ros.bag.reader import header_stamp
+from ftdob_ros.bag.reader import read_messages
+from ftdob_ros.bag.reader import read_run
+from ftdob_ros.graph import config
+from ftdob_ros.graph.bringup import apply_overrides
+from graph_helpers import Graph
+
+pytestmark = pytest.mark.graph
+
+RATE = 500.0  # realtime rate this 2-core machine sustains with five processes and pytest
+
+
+def realtime_params(**sets):
+    extra = [f'plant.rate_hz={RATE}', f'reference.rate_hz={RATE}'] + \
+        [f'{k}={v}' for k, v in sets.items()]
+    return apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
+                           duration=0.0, sets=extra)
+
+
+def wait_s(graph, seconds):
+    """Let the graph run for ``seconds`` while checking every process is alive."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for name, p in graph.procs.items():
+            assert p.running or name in graph.expected_dead, f'{name} died:\n' + \
+                '\n'.join(graph.log(name)[-10:])
+        time.sleep(0.05)
+
+
+def windows(run, t0_ns, t1_ns):
+    return (run.t_ns >= t0_ns) & (run.t_ns < t1_ns)
+
+
+@pytest.fixture
+def graph(tmp_path, domain_id):
+    graphs = []
+
+    def make(params, **kw):
+        g = Graph(tmp_path, domain_id, params, **kw)
+        g.expected_dead = set()
+        graphs.append(g)
+        return g
+
+    yield make
+    for g in graphs:
+        g.stop_all()
+
+
+def test_observer_killed_and_restarted(graph):
+    g = graph(realtime_params())
+    g.start_all()
+    wait_s(g, 6.0)                       # the loop settles after the start transient
+    t_kill = time.time_ns()
+    g.expected_dead.add('observer')
+    g.kill('observer')
+    wait_s(g, 2.0)
+    t_back = time.time_ns()
+    g.start('observer')
+    g.expected_dead.discard('observer')
+    wait_s(g, 6.0)
+    codes = g.stop_all()
+    assert all(c == 0 for n, c in codes.items() if n != 'observer'), codes
+    run = read_run(g.bag)
+    e, u = np.abs(run.e), run.u
+    assert np.isfinite(e).all() and np.isfinite(u).all()
+    before = windows(run, t_kill - 2_000_000_000, t_kill)
+    outage = windows(run, t_kill + 200_000_000, t_back)
+    after = windows(run, t_back + 3_000_000_000, t_back + 6_000_000_000)
+    # the controller kept controlling without the observer: commands all through the outage
+    commands = {header_stamp(m) for m in read_messages(g.bag)['/joint_commands']}
+    out_stamps = run.t_ns[outage]
+    assert outage.sum() > 0.5 * RATE
+    assert np.mean([s in commands for s in out_stamps]) > 0.8
+    assert np.max(np.abs(np.diff(u[outage]))) > 0.0
+    warned = [ln for ln in g.log('controller') if 'controlling with d_hat = 0' in ln]
+    assert warned and len(warned) < 10       # said so, throttled
+    assert e[outage].max() < 60.0            # bounded without compensation
+    # estimates again after the restart, and the error back to its earlier level
+    assert np.isfinite(run.d_hat[after]).all()
+    assert e[after].max() < 1.5 * e[before].max() + 0.5, (e[before].max(), e[after].max())
+    assert any('disturbance estimates are back' in ln for ln in g.log('controller'))
+
+
+def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
+    g = graph(realtime_params(**{'plant.command_timeout_s': 0.05}))
+    g.start_all()
+    wait_s(g, 4.0)
+    t_kill = time.time_ns()
+    g.expected_dead.add('controller')
+    g.kill('controller')
+    wait_s(g, 1.5)
+    t_back = time.time_ns()
+    g.start('controller')
+    g.expected_dead.discard('controller')
+    wait_s(g, 4.0)
+    g.stop_all()
+    # JointState.effort of sample k is the input the plant applied over the interval before
+    eff = {header_stamp(m): m.effort[0] for m in read_messages(g.bag)['/joint_states']}
+    stamps = np.array(sorted(eff))
+    applied = np.array([eff[s] for s in stamps])
+    dead = (stamps > t_kill + 150_000_000) & (stamps < t_back)  # 50 ms timeout + slack
+    assert dead.sum() > 100 and (applied[dead] == 0.0).all()
+    alive_again = stamps > t_back + 2_000_000_000
+    assert (applied[alive_again] != 0.0).mean() > 0.9
+    assert any('watchdog' in ln for ln in g.log('plant'))
+
+
+def test_plant_restart_resets_observer_and_controller(graph):
+    g = graph(realtime_params())
+    g.start_all()
+    wait_s(g, 3.0)
+    g.expected_dead.add('plant')
+    g.kill('plant')
+    wait_s(g, 1.5)                      # longer than reset_gap_s = 0.5
+    g.start('plant')
+    g.expected_dead.discard('plant')
+    wait_s(g, 4.0)
+    codes = g.stop_all()
+    assert codes['observer'] == 0 and codes['controller'] == 0
+    assert any('observer restarted' in ln for ln in g.log('observer'))
+    assert any('dropping buffered inputs' in ln for ln in g.log('controller'))
+    run = read_run(g.bag)
+    assert np.isfinite(run.d_hat).all() and np.isfinite(run.u).all()
+
+
+def test_lockstep_holds_when_a_node_stops_answering(graph):
+    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=0.0,
+                             sets=['plant.lockstep_timeout_s=0.5', 'plant.start_subscribers=3'])
+    g = graph(params)
+    g.start_all()
+    wait_s(g, 3.0)
+    g.expected_dead.add('controller')
+    g.kill('controller')
+    wait_s(g, 2.0)
+    held = [ln for ln in g.log('plant') if 'no command for sample' in ln]
+    assert held, g.log('plant')[-5:]
+    g.start('controller')
+    g.expected_dead.discard('controller')
+    wait_s(g, 2.0)
+    g.stop_all()
+    stamps = sorted({header_stamp(m) for m in read_messages(g.bag)['/joint_states']})
+    # every sample is there once: nothing was skipped while the plant held
+    assert stamps == list(range(0, stamps[-1] + 1, 1_000_000))
+    assert len(stamps) > 1000
