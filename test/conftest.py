@@ -1,22 +1,23 @@
 """Shared fixtures: a private ROS_DOMAIN_ID per test that starts nodes."""
 
-import itertools
 import os
 
 import pytest
 
+from ftdob_ros.graph.launcher import DomainLease
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('MPLBACKEND', 'Agg')
-
-# one block of ids per pytest process, one id per test; 1..101 stay free for the user
-_BASE = 102 + (os.getpid() % 5) * 25
-_IDS = itertools.count()
 
 
 @pytest.fixture
 def domain_id(monkeypatch):
-    """A ROS_DOMAIN_ID no other test of this session uses; set in the environment too."""
-    value = _BASE + next(_IDS) % 25
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(value))
+    """
+    A ROS_DOMAIN_ID that no other test, in this or a concurrent pytest process, uses while
+    this test runs (an exclusive lock per id); set in the environment too.
+    """
+    lease = DomainLease()
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(lease.id))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return value
+    yield lease.id
+    lease.release()

@@ -38,12 +38,55 @@ def executable(name: str) -> list:
     return [sys.executable, '-m', f'ftdob_ros.nodes.{name}']
 
 
+class DomainLease:
+    """
+    A ROS_DOMAIN_ID held for this process: an exclusive lock file per id in the temp
+    directory, so that concurrent runs and test processes on this host never share one.
+    """
+
+    LOW, HIGH = 120, 230  # DDS ports of ids above ~232 collide; keep 0..119 for the user
+
+    def __init__(self):
+        import fcntl
+        import tempfile
+
+        ids = list(range(self.LOW, self.HIGH))
+        random.Random(os.getpid() ^ time.time_ns()).shuffle(ids)
+        for candidate in ids:
+            path = Path(tempfile.gettempdir()) / f'ftdob_ros_domain_{candidate}.lock'
+            fh = open(path, 'a')
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.id = candidate
+            self._fh = fh
+            return
+        raise RuntimeError('no free ROS_DOMAIN_ID in 120..229 on this host')
+
+    def release(self):
+        """Give the id back."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
 def private_domain_id() -> int:
-    """A ROS_DOMAIN_ID for this run: $ROS_DOMAIN_ID if set, else a random one in 120..229."""
+    """
+    A ROS_DOMAIN_ID for this run: $ROS_DOMAIN_ID if set, else a free one leased for the
+    life of this process.
+    """
     env = os.environ.get('ROS_DOMAIN_ID')
     if env not in (None, ''):
         return int(env)
-    return random.Random(os.getpid() ^ time.time_ns()).randrange(120, 230)
+    global _LEASE
+    if _LEASE is None:
+        _LEASE = DomainLease()
+    return _LEASE.id
+
+
+_LEASE = None
 
 
 def graph_env(domain_id: int) -> dict:

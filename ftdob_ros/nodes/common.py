@@ -153,15 +153,33 @@ class Throttle:
             self.suppressed[key] = self.suppressed.get(key, 0) + 1
 
 
+REJECT_KINDS = (  # phrase in the reason -> the kind counted in diagnostics
+    ('non-finite', 'non-finite value'), ('empty name', 'empty arrays'),
+    ('no joint', 'wrong joint name'), ('entries for', 'mismatched arrays'),
+    ('in the future', 'stamp from the future'), ('from the future', 'stamp from the future'),
+    ('older than', 'out of order'),
+    ('points', 'malformed reference'), ('needs positions', 'malformed reference'),
+    ('effort is', 'non-finite value'),
+)
+
+
+def reject_kind(reason: str) -> str:
+    """The kind of a rejection (a stable key for counts and throttling)."""
+    for phrase, kind in REJECT_KINDS:
+        if phrase in reason:
+            return kind
+    return 'invalid'
+
+
 class Rejections:
-    """Counts of rejected messages per reason, with a throttled warning for each."""
+    """Counts of rejected messages per topic and kind, with a throttled warning for each."""
 
     def __init__(self, throttle: Throttle):
         self.throttle = throttle
         self.counts = {}
 
     def reject(self, topic: str, reason: str):
-        key = f'{topic}: {reason.split(":")[0]}'
+        key = f'{topic}: {reject_kind(reason)}'
         self.counts[key] = self.counts.get(key, 0) + 1
         self.throttle.warn(key, f'rejected a message on {topic}: {reason}')
 
@@ -201,56 +219,82 @@ def joint_index(msg, joint_name: str, *, fields=('position', 'velocity')):
 
 class StreamGuard:
     """
-    Order and source of one input stream (by header stamp and publication sequence).
+    Order of one input stream, by header stamp and receive time.
 
-    ``check(stamp, info)`` returns (verdict, reason): 'new', 'duplicate' (same stamp again:
-    a lockstep re-send), 'reset' (time went backwards or jumped by more than ``gap_ns``:
-    the source restarted), or 'reject' (out of order, from the future, or from a second
-    publisher interleaving with the first).
+    ``check(stamp)`` returns (verdict, reason): 'new', 'duplicate' (the same stamp again: a
+    lockstep re-send), 'reset' (the source restarted: the stamps went backwards after a
+    quiet spell longer than ``gap_ns``, or jumped forwards by more than ``gap_ns``), or
+    'reject' (older than the last stamp while the stream is live: out of order, typically a
+    second publisher; or from the future).
+
+    This rclpy's EventsExecutor delivers no MessageInfo (publisher sequence numbers), so a
+    second publisher is recognised by the order of its stamps here and by the publisher
+    count of the topic (:class:`PublisherWatch`).
     """
 
     def __init__(self, gap_ns: int, *, future_ns: int | None = None):
         self.gap_ns = gap_ns
         self.future_ns = future_ns
         self.last_stamp = None
-        self.last_seq = None
         self.last_rx_ns = None
 
-    def check(self, stamp: int, info=None, now_ns: int | None = None):
-        seq = info.get('publication_sequence_number') if isinstance(info, dict) else None
-        rx = now_steady_ns()
+    def check(self, stamp: int, now_ns: int | None = None, rx_ns: int | None = None):
+        """Classify one message (``rx_ns``: its steady receive time, default now)."""
+        rx = now_steady_ns() if rx_ns is None else rx_ns
         if self.future_ns is not None and now_ns is not None and stamp > now_ns + self.future_ns:
-            return 'reject', f'stamp {stamp * 1e-9:.6f} s is in the future ' \
-                             f'(now {now_ns * 1e-9:.6f} s)'
+            return 'reject', (f'stamp {stamp * 1e-9:.6f} s is in the future '
+                              f'(now {now_ns * 1e-9:.6f} s)')
         if self.last_stamp is None:
-            self._accept(stamp, seq, rx)
-            return 'new', ''
-        quiet = self.last_rx_ns is not None and rx - self.last_rx_ns > self.gap_ns
-        if seq is not None and self.last_seq is not None and not quiet:
-            if seq <= self.last_seq and stamp != self.last_stamp:
-                return 'reject', (f'publication sequence {seq} after {self.last_seq}: a second '
-                                  f'publisher on the topic?')
+            return self._accept('new', stamp, rx)
+        quiet = rx - self.last_rx_ns > self.gap_ns
         if stamp == self.last_stamp:
-            self._accept(stamp, seq, rx)
-            return 'duplicate', ''
+            return self._accept('duplicate', stamp, rx)
         if stamp < self.last_stamp:
-            if seq is not None and self.last_seq is not None and seq > self.last_seq \
-                    and not quiet:
-                return 'reject', (f'stamp {stamp * 1e-9:.6f} s is older than the last '
-                                  f'({self.last_stamp * 1e-9:.6f} s)')
-            self._accept(stamp, seq, rx)
-            return 'reset', 'time went backwards (source restarted)'
+            if quiet:
+                return self._accept('reset', stamp, rx,
+                                    'time went backwards after a pause (source restarted)')
+            return 'reject', (f'stamp {stamp * 1e-9:.6f} s is older than the last '
+                              f'({self.last_stamp * 1e-9:.6f} s): out of order (a second '
+                              f'publisher?)')
         if stamp - self.last_stamp > self.gap_ns:
-            self._accept(stamp, seq, rx)
-            return 'reset', f'gap of {(stamp - self.last_stamp) * 1e-9:.3f} s in the stamps'
-        self._accept(stamp, seq, rx)
-        return 'new', ''
+            return self._accept('reset', stamp, rx,
+                                f'gap of {(stamp - self.last_stamp) * 1e-9:.3f} s in the stamps')
+        return self._accept('new', stamp, rx)
 
-    def _accept(self, stamp, seq, rx):
+    def _accept(self, verdict, stamp, rx, why=''):
         self.last_stamp = stamp
-        if seq is not None:
-            self.last_seq = seq
         self.last_rx_ns = rx
+        return verdict, why
+
+
+class PublisherWatch:
+    """Warns (throttled) when an input topic has more than one publisher."""
+
+    def __init__(self, node: Node, topic_names, throttle: Throttle):
+        self.node = node
+        self.topics = list(topic_names)
+        self.throttle = throttle
+        self.publishers = {}
+        self.warnings = 0
+        node.create_timer(0.5, self.check, clock=steady_clock())
+
+    def check(self):
+        for topic in self.topics:
+            infos = self.node.get_publishers_info_by_topic(topic)
+            names = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
+            self.publishers[topic] = names
+            if len(names) > 1:
+                self.warnings += 1
+                self.throttle.warn(f'publishers {topic}', (
+                    f'{len(names)} publishers on {topic} ({", ".join(names)}): only one may '
+                    f'publish; messages that break the stamp order are rejected'))
+
+    def status(self) -> dict:
+        return {f'publishers {t}': len(v) for t, v in self.publishers.items()}
+
+    @property
+    def multiple(self) -> bool:
+        return any(len(v) > 1 for v in self.publishers.values())
 
 
 class Diagnostics:

@@ -65,6 +65,8 @@ class ControllerNode(Node):
         self.create_subscription(AccelStamped, topics.DISTURBANCE_ESTIMATE, self._on_estimate,
                                  sub_qos)
         self.create_subscription(JointState, topics.STATE_ESTIMATE, self._on_xhat, sub_qos)
+        self.watch = common.PublisherWatch(self, [topics.JOINT_STATES, topics.REFERENCE,
+                                                  topics.DISTURBANCE_ESTIMATE], self.throttle)
         self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, 'waiting for /joint_states')
         self.get_logger().info(f'backstepping {self.controller.gains()} on joint '
@@ -131,7 +133,7 @@ class ControllerNode(Node):
             self._realtime_input(stamp)
         return None
 
-    def _on_state(self, msg: JointState, info=None):
+    def _on_state(self, msg: JointState):
         self.diag.count_in(topics.JOINT_STATES)
         i, why = common.joint_index(msg, self.joint)
         if i is None:
@@ -142,7 +144,7 @@ class ControllerNode(Node):
                                           f'non-finite value (position {y[0]}, velocity {y[1]})')
         stamp = common.stamp_ns(msg)
         now = None if self.lockstep else self.get_clock().now().nanoseconds
-        verdict, why = self.guard.check(stamp, info, now)
+        verdict, why = self.guard.check(stamp, now_ns=now)
         if verdict == 'reject':
             return self.rejections.reject(topics.JOINT_STATES, why)
         if verdict == 'reset':
@@ -286,6 +288,7 @@ class ControllerNode(Node):
                'estimate_stale': self._estimate_stale, 'reference_lost': self._reference_lost,
                'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
         out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
+        out.update(self.watch.status())
         return out
 
     def shutdown(self):

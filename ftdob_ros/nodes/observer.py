@@ -49,6 +49,7 @@ class ObserverNode(Node):
         # lockstep takes every sample; realtime never works through a stale backlog
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state,
                                  qos.DATA_SUB if self.lockstep else qos.RECENT)
+        self.watch = common.PublisherWatch(self, [topics.JOINT_STATES], self.throttle)
         self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, f'{self.observer.kind}: waiting for /joint_states')
         self.get_logger().info(f'observer {self.observer!r} on joint {self.joint!r}')
@@ -66,7 +67,7 @@ class ObserverNode(Node):
                                f'{", ".join(names)})')
         self.diag.set_level(common.OK, f'{new.kind}: running')
 
-    def _on_state(self, msg: JointState, info=None):
+    def _on_state(self, msg: JointState):
         self.diag.count_in(topics.JOINT_STATES)
         i, why = common.joint_index(msg, self.joint, fields=('position', 'velocity', 'effort'))
         if i is None:
@@ -79,7 +80,7 @@ class ObserverNode(Node):
                                           f'{y[1]}, effort {u})')
         stamp = common.stamp_ns(msg)
         now = None if self.lockstep else self.get_clock().now().nanoseconds
-        verdict, why = self.guard.check(stamp, info, now)
+        verdict, why = self.guard.check(stamp, now_ns=now)
         if verdict == 'reject':
             return self.rejections.reject(topics.JOINT_STATES, why)
         if verdict == 'duplicate':
@@ -134,6 +135,9 @@ class ObserverNode(Node):
                'resets': self.resets, 'switches': self.switches,
                'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
         out.update({f'gain {k}': v for k, v in self.observer.gains().items()})
+        out.update(self.watch.status())
+        if self.watch.multiple and self.diag.level == common.OK:
+            self.diag.level, self.diag.message = common.WARN, 'more than one publisher on an input'
         out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
         if self._last is not None:
             out['last_stamp_s'] = f'{self._last[0] * 1e-9:.6f}'

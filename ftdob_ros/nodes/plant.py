@@ -70,6 +70,7 @@ class PlantNode(Node):
             if self.lockstep else None
         self.create_subscription(JointState, topics.JOINT_COMMANDS, self._on_command,
                                  qos.DATA_SUB)
+        self.watch = common.PublisherWatch(self, [topics.JOINT_COMMANDS], self.throttle)
         self.diag = common.Diagnostics(self, self._status)
         self._waiting_since = None
         if self.lockstep:
@@ -291,6 +292,7 @@ class PlantNode(Node):
         if not self.lockstep:
             out['late_commands'] = self.late
         out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
+        out.update(self.watch.status())
         return out
 
     def stats(self) -> dict:

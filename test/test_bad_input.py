@@ -1,0 +1,133 @@
+"""Every kind of bad message published into a running graph: rejected, counted, survived."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+from ftdob_ros.bag.reader import read_messages
+from ftdob_ros.graph import config
+from ftdob_ros.graph.bringup import apply_overrides
+from ftdob_ros.nodes import qos
+from graph_helpers import Graph
+
+pytestmark = pytest.mark.graph
+
+NAN, INF = math.nan, math.inf
+MARK = 'bad_input_test'  # frame_id of the injected messages, to tell them from the graph's
+
+
+def joint_state(stamp_ns, name=('motor_joint',), position=(0.0,), velocity=(0.0,),
+                effort=(0.0,)):
+    m = JointState()
+    m.header.frame_id = MARK
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    m.name, m.position, m.velocity, m.effort = list(name), list(position), list(velocity), \
+        list(effort)
+    return m
+
+
+def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
+    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
+                             duration=0.0, sets=['plant.rate_hz=500.0',
+                                                 'reference.rate_hz=500.0'])
+    g = Graph(tmp_path, domain_id, params)
+    g.start_all()
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node('bad_input_test', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    status = {}
+
+    def on_diag(msg):
+        for st in msg.status:
+            status[st.name] = {kv.key: kv.value for kv in st.values}
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.DIAGNOSTICS)
+    pub_state = node.create_publisher(JointState, '/joint_states', qos.DATA_PUB)
+    pub_cmd = node.create_publisher(JointState, '/joint_commands', qos.DATA_PUB)
+    pub_ref = node.create_publisher(JointTrajectory, '/reference', qos.DATA_PUB)
+    pub_est = node.create_publisher(AccelStamped, '/disturbance_estimate', qos.DATA_PUB)
+
+    def spin_for(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+            for name, p in g.procs.items():
+                assert p.running, f'{name} died:\n' + '\n'.join(g.log(name)[-15:])
+
+    try:
+        spin_for(5.0)
+        now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
+        for _ in range(20):   # every kind of bad message, several times
+            t = now()
+            bad_states = [
+                joint_state(t, position=(NAN,)),
+                joint_state(t, velocity=(INF,)),
+                joint_state(t, effort=(-INF,)),
+                joint_state(t, name=(), position=(), velocity=(), effort=()),
+                joint_state(t, name=('motor_joint', 'other'), position=(1.0,)),
+                joint_state(t, name=('wrong_joint',)),
+                joint_state(t - 5_000_000_000),            # out of order (old)
+                joint_state(t + 60_000_000_000),           # from the future
+                joint_state(t + 1_000_000),                # fine, but a second publisher
+            ]
+            for m in bad_states:
+                pub_state.publish(m)
+            pub_cmd.publish(joint_state(t, effort=(NAN,)))
+            pub_cmd.publish(joint_state(t, name=('wrong_joint',), effort=(5.0,)))
+            pub_cmd.publish(joint_state(t, effort=()))
+            bad_ref = JointTrajectory()
+            bad_ref.header.frame_id = MARK
+            bad_ref.header.stamp.sec, bad_ref.header.stamp.nanosec = divmod(t, 10**9)
+            bad_ref.points = [JointTrajectoryPoint(positions=[NAN], velocities=[0.0],
+                                                   accelerations=[0.0])]
+            pub_ref.publish(bad_ref)
+            empty = JointTrajectory()
+            empty.header.frame_id = MARK
+            pub_ref.publish(empty)                        # no points
+            est = AccelStamped()
+            est.header.stamp = bad_ref.header.stamp
+            est.header.frame_id = MARK
+            est.accel.angular.z = INF
+            pub_est.publish(est)
+            spin_for(0.1)
+        spin_for(3.0)       # diagnostics at 1 Hz carry the counts
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        codes = g.stop_all()
+    assert all(c == 0 for c in codes.values()), codes
+    for name in ('observer', 'controller', 'plant'):
+        assert int(status[name]['rejected']) > 0, (name, status.get(name))
+    rejected = {k: v for k, v in status['observer'].items() if k.startswith('rejected ')}
+    text = ' '.join(rejected)
+    for kind in ('non-finite value', 'empty arrays', 'wrong joint name', 'mismatched arrays',
+                 'stamp from the future', 'out of order'):
+        assert f'rejected /joint_states: {kind}' in rejected, (kind, rejected)
+    # the second publisher is seen in the graph and reported
+    assert int(status['observer']['publishers /joint_states']) == 2
+    assert any('2 publishers on /joint_states' in ln for ln in g.log('observer'))
+    controller = ' '.join(status['controller'])
+    assert 'non-finite value' in controller and 'malformed reference' in controller
+    assert 'rejected /joint_commands: non-finite value' in status['plant']
+    msgs = read_messages(g.bag)
+    u = np.array([m.effort[0] for m in msgs['/joint_commands'] if m.header.frame_id != MARK])
+    d_hat = np.array([m.accel.angular.z for m in msgs['/disturbance_estimate']
+                      if m.header.frame_id != MARK])
+    assert u.size > 1000 and np.isfinite(u).all()
+    assert d_hat.size > 1000 and np.isfinite(d_hat).all()
+    # the warnings are throttled: far fewer lines than bad messages
+    warnings = [ln for ln in g.lines if 'rejected a message' in ln]
+    assert 0 < len(warnings) < 150
