@@ -144,6 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--params', type=Path, default=None, help='(--graph) params YAML')
     p.add_argument('--duration', type=_positive_float, default=None,
                    help='(--graph) seconds per run')
+    p.add_argument('--load', type=int, default=0, metavar='N',
+                   help='(--graph) also run realtime at 1 kHz with N busy processes')
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser('bringup', help='start the ROS graph (one process per node)')

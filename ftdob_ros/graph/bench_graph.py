@@ -65,12 +65,42 @@ def run(args, say=print) -> dict:
             'latency_p99_ms': _median([s['latency_p99_ms'] for s in stats]),
         }
         out['runs'][f'realtime_{hz}'] = stats
+    load = int(getattr(args, 'load', 0) or 0)
+    if load:
+        say(f'realtime at 1000 Hz with {load} busy processes loading the cores ...')
+        hogs = _hogs(load, 3600)
+        try:
+            stats, mes = [], []
+            for _ in range(repeats):
+                p = _params(args, lockstep=False, duration=10.0)
+                result = _run(p, quiet, collect=True)
+                stats.append(result['stats'])
+                line = [ln for ln in result['summary'] if ln.startswith('Me = ')]
+                mes.append(float(line[0].split()[2]) if line else None)
+        finally:
+            for h in hogs:
+                h.kill()
+                h.wait()
+        out['realtime_loaded'] = {'busy_processes': load, '1000': {
+            'late_fraction': _median([s['late_fraction'] for s in stats]),
+            'latency_p50_ms': _median([s['latency_p50_ms'] for s in stats]),
+            'latency_p99_ms': _median([s['latency_p99_ms'] for s in stats]),
+            'me': _median(mes)}}
+        out['runs']['realtime_loaded'] = stats
     say('tracking: Me of realtime (1000 Hz) against lockstep, 10 s each ...')
     for mode, lockstep in (('lockstep', True), ('realtime', False)):
         result = _run(_params(args, lockstep=lockstep, duration=10.0), quiet, collect=True)
         line = [ln for ln in result['summary'] if ln.startswith('Me = ')]
         out['tracking'][mode] = float(line[0].split()[2]) if line else None
     return out
+
+
+def _hogs(n, seconds):
+    """``n`` processes that keep a core busy for at most ``seconds``."""
+    import subprocess
+    import sys
+    code = f'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'
+    return [subprocess.Popen([sys.executable, '-c', code]) for _ in range(n)]
 
 
 def report(f: dict) -> str:
@@ -86,6 +116,10 @@ def report(f: dict) -> str:
         lines.append(f'  realtime {hz:>4} Hz      : late {100 * r["late_fraction"]:.2f} %, latency '
                      f'p50 {p50:.3f} ms, p99 {p99:.3f} ms' if p50 is not None else
                      f'  realtime {hz} Hz: late {100 * r["late_fraction"]:.2f} %')
+    if 'realtime_loaded' in f:
+        r = f['realtime_loaded']['1000']
+        lines.append(f'  realtime 1000 Hz, {f["realtime_loaded"]["busy_processes"]} busy processes: '
+                     f'late {100 * r["late_fraction"]:.2f} %, Me {r["me"]:.4f} rad')
     t = f['tracking']
     if t.get('lockstep') is not None and t.get('realtime') is not None:
         lines.append(f'  Me (last 2 periods of 10 s): lockstep {t["lockstep"]:.4f} rad, '
