@@ -110,6 +110,17 @@ def cmd_analyze(args) -> int:
     return main_analyze(args)
 
 
+def cmd_params(args) -> int:
+    from ftdob_ros import docs
+
+    if args.write:
+        changed = docs.write(args.write)
+        print(f'{args.write}: {"updated" if changed else "already up to date"}')
+    else:
+        print(docs.parameters_markdown(), end='')
+    return 0
+
+
 def cmd_demo(args) -> int:
     from ftdob_ros.graph.demo import main_demo
     return main_demo(args)
@@ -182,6 +193,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--est-start', type=float, default=0.5,
                    help='estimation errors over t >= this many seconds [s]')
     p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser('params', help='the parameter reference of every node (markdown)')
+    p.add_argument('--write', metavar='README', help='replace the parameter section of this '
+                   'file')
+    p.set_defaults(func=cmd_params)
 
     p = sub.add_parser('demo', help='the main job: the dc_motor scenario through the graph '
                        'for ftdob, ldob and eso, recorded and compared')

@@ -45,7 +45,8 @@ def overlay(runs, key: str, path, *, title: str, ylabel: str, true_key: str | No
         return None
     fig, ax = plt.subplots(figsize=(8, 4))
     if true_key is not None and getattr(have[0], true_key) is not None:
-        ax.plot(have[0].t, getattr(have[0], true_key), 'k--', lw=1.2, label='true')
+        ax.plot(have[0].t, getattr(have[0], true_key), 'k--', lw=1.2,
+                label='true' if len(have) == 1 else f'true (of the {have[0].label} run)')
     for i, run in enumerate(have):
         ax.plot(run.t, getattr(run, key), lw=1.0, color=_color(run.label, i), label=run.label)
     ax.set_xlabel('time t [s]')
@@ -53,6 +54,19 @@ def overlay(runs, key: str, path, *, title: str, ylabel: str, true_key: str | No
     ax.set_title(title)
     if xlim:
         ax.set_xlim(*xlim)
+        import numpy as np
+        lo, hi = np.inf, -np.inf
+        for run in have + ([have[0]] if true_key else []):
+            for key_ in ([key] + ([true_key] if true_key else [])):
+                v = getattr(run, key_)
+                if v is None:
+                    continue
+                m = (run.t >= xlim[0]) & (run.t <= xlim[1])
+                if m.any():
+                    lo, hi = min(lo, float(np.min(v[m]))), max(hi, float(np.max(v[m])))
+        if np.isfinite(lo) and np.isfinite(hi):
+            pad = 0.05 * (hi - lo) or 1.0
+            ax.set_ylim(lo - pad, hi + pad)
     ax.grid(True, alpha=0.3)
     ax.legend(loc='best')
     return _save(fig, path)

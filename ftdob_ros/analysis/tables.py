@@ -10,9 +10,9 @@ import math
 TABLE1 = (('max_abs_error', 'Me [rad]'), ('mean_abs_error', 'mu_e [rad]'),
           ('std_error', 'sigma_e [rad]'))
 EXTRA = (('e_rms', 'RMS e [rad]'), ('e_iae', 'IAE [rad s]'), ('e_ise', 'ISE [rad^2 s]'),
-         ('e_itae', 'ITAE [rad s^2]'), ('est_max', 'max|d~| [rad/s^2]'),
+         ('e_itae', 'ITAE [rad s^2]'), ('est_max', 'max abs d~ [rad/s^2]'),
          ('est_rms', 'RMS d~ [rad/s^2]'), ('settling_time_max', 'settle [s]'),
-         ('u_rms', 'RMS u [V]'), ('u_max', 'max|u| [V]'), ('u_total_variation', 'TV(u) [V]'))
+         ('u_rms', 'RMS u [V]'), ('u_max', 'max abs u [V]'), ('u_total_variation', 'TV(u) [V]'))
 COLUMNS = TABLE1 + EXTRA
 
 

@@ -66,6 +66,7 @@ class Observer:
         self.model = model
         self.n = model.n
         self.validate = True
+        self._fg_cache = None
         self.reset()
 
     # --- to implement -------------------------------------------------------------------
@@ -143,9 +144,20 @@ class Observer:
         """The known part f(y) + g(y) u of x_n' at measurement y."""
         return self.model.f(y) + self.model.g(y) * u
 
+    def _fg(self, y):
+        """(f(y), g(y)), remembered for the last measurement (it is the next sample's y0)."""
+        cache = self._fg_cache
+        if cache is not None and cache[0] is y:
+            return cache[1], cache[2]
+        f, g = self.model.f(y), self.model.g(y)
+        self._fg_cache = (y, f, g)
+        return f, g
+
     def _mean_known(self, y0, y1, u):
         """Trapezoid mean of f + g u over the sample (measurement linear in between)."""
-        return 0.5 * (self._known(y0, u) + self._known(y1, u))
+        f0, g0 = self._fg(y0)
+        f1, g1 = self._fg(y1)
+        return 0.5 * ((f0 + g0 * u) + (f1 + g1 * u))
 
     def _step(self, xi, y0, y1, u, dt):
         """One sample: return (xi_k, d_hat_k)."""

@@ -1,0 +1,66 @@
+"""The generated files agree with their sources: config/*.yaml, the README's parameters."""
+
+from pathlib import Path
+
+import pytest
+
+from ftdob_ros import docs
+from ftdob_ros.graph import config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize('scenario, filename', list(config.CONFIG_FILES.items()))
+def test_config_files_are_the_scenarios(scenario, filename):
+    text = (ROOT / 'config' / filename).read_text()
+    assert text == config.scenario_yaml(scenario), \
+        f'config/{filename} is stale: regenerate it from ftdob_ros.core.scenarios'
+    assert config.load_params_file(ROOT / 'config' / filename) == \
+        config.scenario_node_params(scenario)
+
+
+def test_readme_parameters_are_generated_from_the_specs():
+    text = (ROOT / 'README.md').read_text()
+    assert docs.section() in text, 'README.md parameters are stale: run ftdob params --write'
+
+
+def test_readme_starts_with_the_two_commands():
+    lines = (ROOT / 'README.md').read_text().splitlines()
+    code = [ln for ln in lines[:8] if ln.startswith('make ')]
+    assert [c.split()[1] for c in code] == ['demo', 'test']
+
+
+def test_core_imports_without_ros():
+    """`python -c "import ftdob_ros.core"` with numpy alone: block everything else."""
+    import subprocess
+    import sys
+    code = (
+        'import sys\n'
+        'class Block:\n'
+        '    def find_spec(self, name, path=None, target=None):\n'
+        '        top = name.split(".")[0]\n'
+        '        if (top in ("rclpy", "rosbags", "matplotlib", "yaml", "scipy", "control")\n'
+        '                or top.endswith("_msgs") or top.startswith("rcl")):\n'
+        '            raise ImportError(f"blocked: {name}")\n'
+        '        return None\n'
+        'sys.meta_path.insert(0, Block())\n'
+        'import ftdob_ros.core\n'
+        'from ftdob_ros.core.scenarios import get_scenario\n'
+        'r = get_scenario("sim_closed").simulate("ftdob", duration=0.01)\n'
+        'print(len(r.t_ns))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == '100'
+
+
+def test_invalid_config_is_refused_with_the_name(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('plant:\n  ros__parameters:\n    motor:\n      J: -1.0\n'
+                   'observer:\n  ros__parameters:\n    observer_type: kalman\n')
+    with pytest.raises(config.ConfigError, match='motor.J'):
+        config.load_params_file(bad)
+    bad.write_text('plant:\n  ros__parameters: {}\nobserver:\n  ros__parameters:\n'
+                   '    observer_type: kalman\n')
+    with pytest.raises(config.ConfigError, match='observer_type'):
+        config.load_params_file(bad)
