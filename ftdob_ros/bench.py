@@ -156,7 +156,8 @@ def report(figures: dict) -> str:
         f'  ours            {c["ours_s"]:8.3f} s   Me = {c["me_ours"]:.6f} rad',
         f'  python-control  {c["python_control_s"]:8.3f} s   Me = {c["me_python_control"]:.6f}'
         ' rad',
-        f'  ratio {c["ratio"]:.1f}x faster; Me differs by {100 * c["me_relative_difference"]:.2f} %',
+        f'  ratio {c["ratio"]:.1f}x faster; Me differs by '
+        f'{100 * c["me_relative_difference"]:.2f} %',
         f'batch of {b["members"]} mismatched plants: '
         f'{b["member_steps_per_s"] / 1e6:.2f} M member-steps/s (median of {len(b["runs"])})',
     ]

@@ -24,8 +24,8 @@ def test_closed_form_equals_general_form_for_n2():
         x = tuple(float(v) for v in rng.normal(0, 10, 2))
         ref = tuple(float(v) for v in rng.normal(0, 10, 3))
         d_hat = float(rng.normal(0, 10))
-        assert general.command(x, ref, d_hat) == pytest.approx(closed.command(x, ref, d_hat),
-                                                              rel=1e-12, abs=1e-9)
+        expected = closed.command(x, ref, d_hat)
+        assert general.command(x, ref, d_hat) == pytest.approx(expected, rel=1e-12, abs=1e-9)
         assert general.errors(x, ref) == pytest.approx(closed.errors(x, ref), rel=1e-12)
 
 

@@ -39,8 +39,7 @@ def joint_state(stamp_ns, name=('motor_joint',), position=(0.0,), velocity=(0.0,
 
 def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
-                             duration=0.0, sets=['plant.rate_hz=500.0',
-                                                 'reference.rate_hz=500.0'])
+                             duration=0.0, sets=['plant.rate_hz=500.0'])
     g = Graph(tmp_path, domain_id, params)
     g.start_all()
     ctx = Context()
@@ -112,7 +111,6 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     for name in ('observer', 'controller', 'plant'):
         assert int(status[name]['rejected']) > 0, (name, status.get(name))
     rejected = {k: v for k, v in status['observer'].items() if k.startswith('rejected ')}
-    text = ' '.join(rejected)
     for kind in ('non-finite value', 'empty arrays', 'wrong joint name', 'mismatched arrays',
                  'stamp from the future', 'out of order'):
         assert f'rejected /joint_states: {kind}' in rejected, (kind, rejected)

@@ -20,7 +20,7 @@ RATE = 500.0  # realtime rate this 2-core machine sustains with five processes a
 
 
 def realtime_params(**sets):
-    extra = [f'plant.rate_hz={RATE}', f'reference.rate_hz={RATE}'] + \
+    extra = [f'plant.rate_hz={RATE}'] + \
         [f'{k}={v}' for k, v in sets.items()]
     return apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
                            duration=0.0, sets=extra)

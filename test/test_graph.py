@@ -41,8 +41,7 @@ def test_realtime_run_closes_the_loop(tmp_path, domain_id):
     # 500 Hz: what this 2-core machine sustains with five node processes and the test;
     # how well realtime keeps up is measured by `ftdob bench --graph`, not asserted here
     result, run = run_graph(tmp_path, domain_id, observer='ftdob', duration=3.0,
-                            lockstep=False, sets=['plant.rate_hz=500.0',
-                                                  'reference.rate_hz=500.0'])
+                            lockstep=False, sets=['plant.rate_hz=500.0'])
     n = run.t_ns.size
     assert n > 700, n
     counts = run.meta['topic_counts']

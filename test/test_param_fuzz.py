@@ -40,8 +40,9 @@ PROFILE = settings(max_examples=100, derandomize=True, database=None, deadline=N
                    suppress_health_check=[HealthCheck.too_slow,
                                           HealthCheck.function_scoped_fixture])
 
-# names no node declares (the empty name is left out: rclpy's undeclared-name check tests
-# the names' truthiness, so '' slips through it; that is rclpy's business, not ours)
+# names no node declares. The empty name is left out: Jazzy's rclpy tests the truthiness of
+# the undeclared names (any(names)), so set_parameters('') succeeds and declares '' even
+# without allow_undeclared_parameters; an rclpy bug, not ours
 UNKNOWN_NAMES = ('ftdob.r3', 'observer', 'gain', 'beta3', 'nominal.theta4', 'eso.W',
                  'ldob', 'Observer_type', 'motor.J', 'rate_hz')
 STRANGE_STRINGS = ('', 'FTDOB', 'ftdob ', ' eso', 'pid', 'None', 'sign', 'tanh2', 'ldob\n')
@@ -198,7 +199,7 @@ class ServiceHarness:
 
 
 @pytest.fixture
-def harness(request, domain_id):
+def harness(domain_id):
     made = []
 
     def make(node_cls, **kwargs):

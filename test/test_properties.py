@@ -7,6 +7,7 @@ to 100 ms, gains in [1e-3, 1e4], the paper's two nominal models (DC motor (36) a
 mechanical system (32)). Every test is deterministic (derandomize, no example database).
 """
 
+import itertools
 import math
 
 from hypothesis import given
@@ -204,6 +205,20 @@ def test_invalid_reset_raises_and_changes_nothing(spec, seq, x, d_hat, which, ba
     assert snapshot(obs) == before
     xs, u, dt = seq[-1]
     assert obs.update(xs, u, dt) == twin.update(xs, u, dt)
+
+
+@pytest.mark.parametrize('kind', ob.OBSERVER_TYPES)
+@pytest.mark.parametrize('nominal', sorted(NOMINALS))
+def test_observer_corners_stay_finite(kind, nominal):
+    """Every gain at either end, the largest states and inputs, 50 samples of alternating sign."""
+    for gs in itertools.product((1e-3, 1e4), repeat=3):
+        g = dict(zip(('r1', 'r2', 'c'), gs), k=gs[0], w=gs[0])
+        for dt, pattern in itertools.product((1e-5, 1e-1), range(4)):
+            obs = ob.make_observer(kind, NOMINALS[nominal], **g)
+            for i in range(50):
+                s = -1.0 if (pattern & 1 and i % 2) else 1.0
+                x = (s * BOUND, (-s if pattern & 2 else s) * BOUND)
+                assert_finite_observer(obs, obs.update(x, -s * BOUND, dt))
 
 
 def test_observers_refuse_invalid_gains():

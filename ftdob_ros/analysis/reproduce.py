@@ -100,7 +100,8 @@ def render_tables(metrics: dict, fmt: str = 'table') -> str:
     for name, by_obs in metrics.items():
         sc = SCENARIOS[name]
         rows = list(by_obs.items())
-        cols = tables.TABLE1 + (('est_max', 'max abs d~ [rad/s^2]'), ('est_rms', 'RMS d~ [rad/s^2]'))
+        cols = tables.TABLE1 + (('est_max', 'max abs d~ [rad/s^2]'),
+                                ('est_rms', 'RMS d~ [rad/s^2]'))
         blocks.append(tables.render(rows, fmt, cols, title=f'{name}: {sc.title}'))
     if 'dc_motor' in metrics:
         paper = [(f'{ob} (paper, real motor)', dict(zip(('max_abs_error', 'mean_abs_error',

@@ -368,7 +368,7 @@ class ESO(Observer):
     def __init__(self, model, w: float):
         self.w = float(validation.positive('w', w))
         n = model.n
-        self.l = tuple(math.comb(n + 1, i) * self.w ** i for i in range(1, n + 2))
+        self.gains_l = tuple(math.comb(n + 1, i) * self.w ** i for i in range(1, n + 2))
         super().__init__(model)
 
     def gains(self):
@@ -385,16 +385,16 @@ class ESO(Observer):
         #   xi_i,k - dt (xi_{i+1},k - l_i s) = xi_i,k-1 + dt l_i x1_k (+ dt m at i = n)
         #   xi_e,k + dt l_{n+1} s = xi_e,k-1 + dt l_{n+1} x1_k,       s = x_hat_1,k.
         # Every xi_i,k is affine in s (p_i + q_i s); back-substitution from xi_e gives s.
-        n, l = self.n, self.l
+        n, l_ = self.n, self.gains_l
         m = self._known(xi[:n], u)  # f(x_hat) + g(x_hat) u
         y = y1[0]
-        p = xi[n] + dt * l[n] * y
-        q = -dt * l[n]
+        p = xi[n] + dt * l_[n] * y
+        q = -dt * l_[n]
         ps, qs = [p], [q]
         for i in range(n - 1, -1, -1):
-            b = xi[i] + dt * l[i] * y + (dt * m if i == n - 1 else 0.0)
+            b = xi[i] + dt * l_[i] * y + (dt * m if i == n - 1 else 0.0)
             p = b + dt * p
-            q = dt * q - dt * l[i]
+            q = dt * q - dt * l_[i]
             ps.append(p)
             qs.append(q)
         s = ps[-1] / (1.0 - qs[-1])

@@ -346,7 +346,6 @@ class _Parser:
             return Scaled(self.term(), number)
         return Constant(number)
 
-
     def signed_number(self, key):
         sign = 1.0
         while self.peek() in (('op', '-'), ('op', '+')):

@@ -57,7 +57,7 @@ def run(args, say=print) -> dict:
         stats = []
         for _ in range(repeats):
             p = _params(args, lockstep=False, duration=duration,
-                        sets=[f'plant.rate_hz={float(hz)}', f'reference.rate_hz={float(hz)}'])
+                        sets=[f'plant.rate_hz={float(hz)}'])
             stats.append(_run(p, quiet, collect=False)['stats'])
         out['realtime'][str(hz)] = {
             'late_fraction': _median([s['late_fraction'] for s in stats]),
@@ -99,7 +99,8 @@ def _hogs(n, seconds):
     """``n`` processes that keep a core busy for at most ``seconds``."""
     import subprocess
     import sys
-    code = f'import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n'
+    code = (f'import time\nend = time.monotonic() + {seconds}\n'
+            'while time.monotonic() < end:\n    pass\n')
     return [subprocess.Popen([sys.executable, '-c', code]) for _ in range(n)]
 
 
@@ -113,12 +114,13 @@ def report(f: dict) -> str:
     for hz, r in f['realtime'].items():
         p50 = r['latency_p50_ms']
         p99 = r['latency_p99_ms']
-        lines.append(f'  realtime {hz:>4} Hz      : late {100 * r["late_fraction"]:.2f} %, latency '
-                     f'p50 {p50:.3f} ms, p99 {p99:.3f} ms' if p50 is not None else
-                     f'  realtime {hz} Hz: late {100 * r["late_fraction"]:.2f} %')
+        late = f'late {100 * r["late_fraction"]:.2f} %'
+        lat = f', latency p50 {p50:.3f} ms, p99 {p99:.3f} ms' if p50 is not None else ''
+        lines.append(f'  realtime {hz:>4} Hz      : {late}{lat}')
     if 'realtime_loaded' in f:
         r = f['realtime_loaded']['1000']
-        lines.append(f'  realtime 1000 Hz, {f["realtime_loaded"]["busy_processes"]} busy processes: '
+        n = f['realtime_loaded']['busy_processes']
+        lines.append(f'  realtime 1000 Hz, {n} busy processes: '
                      f'late {100 * r["late_fraction"]:.2f} %, Me {r["me"]:.4f} rad')
     t = f['tracking']
     if t.get('lockstep') is not None and t.get('realtime') is not None:

@@ -268,6 +268,8 @@ class ControllerNode(Node):
         self.commands[stamp] = u
         self._trim(self.commands)
         self._send(stamp, u)
+        if not self.lockstep:
+            self.last_latency_ns = self.get_clock().now().nanoseconds - stamp
         if self.diag.message == 'waiting for /joint_states':
             self.diag.set_level(common.OK, 'running')
 
@@ -289,6 +291,8 @@ class ControllerNode(Node):
                'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
         out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
         out.update(self.watch.status())
+        if self.last_latency_ns is not None:
+            out['last_latency_ms'] = f'{self.last_latency_ns * 1e-6:.3f}'
         return out
 
     def shutdown(self):

@@ -43,6 +43,7 @@ class ObserverNode(Node):
         self._last_out = None
         self.resets = 0
         self.switches = 0
+        self.last_latency_ns = None   # realtime: state stamp -> estimate published
         self.pub_est = self.create_publisher(AccelStamped, topics.DISTURBANCE_ESTIMATE,
                                              qos.DATA_PUB)
         self.pub_xhat = self.create_publisher(JointState, topics.STATE_ESTIMATE, qos.DATA_PUB)
@@ -110,6 +111,8 @@ class ObserverNode(Node):
             return None
         self._last = (stamp, y)
         self._last_out = (d_hat, x_hat)
+        if now is not None:
+            self.last_latency_ns = self.get_clock().now().nanoseconds - stamp
         self._publish(msg.header, d_hat, x_hat)
         if self.diag.level != common.OK or self.diag.message.endswith('/joint_states'):
             self.diag.set_level(common.OK, f'{self.observer.kind}: running')
@@ -141,6 +144,8 @@ class ObserverNode(Node):
         out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
         if self._last is not None:
             out['last_stamp_s'] = f'{self._last[0] * 1e-9:.6f}'
+        if self.last_latency_ns is not None:
+            out['last_latency_ms'] = f'{self.last_latency_ns * 1e-6:.3f}'
         return out
 
     def shutdown(self):
