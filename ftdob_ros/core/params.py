@@ -114,8 +114,9 @@ PLANT = COMMON + (
     _p('lockstep_timeout_s', 2.0, 'Lockstep: wait this long for the command of a sample '
        'before reporting and re-sending the state (the plant holds, never advances)', 's',
        1e-3, 3600.0),
-    _p('start_subscribers', 0, 'Lockstep: publish the first sample only once /joint_states has '
-       'this many subscribers (bringup sets it so a recorder misses nothing)', '', 0, 1000,
+    _p('start_subscribers', 0, 'Publish the first sample (lockstep) or start the motor '
+       '(realtime) only once /joint_states has this many subscribers (and, if > 0, '
+       '/joint_commands a publisher); bringup sets it so that nothing is missed', '', 0, 1000,
        read_only=True),
     _p('duration_s', 0.0, 'Stop advancing after this much plant time and report the run '
        'complete (0: run until stopped)', 's', 0.0, BIG, read_only=True),

@@ -127,16 +127,17 @@ class PlantNode(Node):
             c = ClockMsg()
             c.clock.sec, c.clock.nanosec = sec, nanosec
             self.pub_clock.publish(c)
-        true = AccelStamped()
-        true.header.stamp = msg.header.stamp
-        true.header.frame_id = self.joint
-        true.accel.angular.z = float(self._d)
-        self.pub_true.publish(true)
+        if self.pub_true.get_subscription_count():  # evaluation only: skip when nobody listens
+            true = AccelStamped()
+            true.header.stamp = msg.header.stamp
+            true.header.frame_id = self.joint
+            true.accel.angular.z = float(self._d)
+            self.pub_true.publish(true)
+            self.diag.count_out(topics.TRUE_DISTURBANCE)
         self._published_at[self.stamp_ns] = common.now_steady_ns()
         if len(self._published_at) > 10000:  # commands that never came
             self._published_at.clear()
         self.diag.count_out(topics.JOINT_STATES)
-        self.diag.count_out(topics.TRUE_DISTURBANCE)
         if self.pub_clock is not None:
             self.diag.count_out(topics.CLOCK)
         self._waiting_since = common.now_steady_ns()
@@ -205,6 +206,13 @@ class PlantNode(Node):
                                f'{seconds(self.t_ns):g} s of plant time{rate}')
         self.diag.set_level(common.OK, f'complete: {self.k} samples')
 
+    def _graph_ready(self) -> bool:
+        need = self.params['start_subscribers']
+        if need <= 0:
+            return True
+        return self.pub_state.get_subscription_count() >= need and \
+            self.count_publishers(topics.JOINT_COMMANDS) >= 1
+
     def _start_when_ready(self):
         need = self.params['start_subscribers']
         have = self.pub_state.get_subscription_count()
@@ -242,6 +250,8 @@ class PlantNode(Node):
         if self.complete:
             return
         now = common.now_steady_ns()
+        if self._last_tick is None and not self._graph_ready():
+            return  # the motor stands still until the graph is there (start_subscribers)
         if self._last_tick is None:
             self._t0_steady = now
             self._last_tick = now

@@ -20,6 +20,7 @@ import datetime
 import importlib
 import json
 import signal
+import time
 
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.msg import ParameterType
@@ -63,11 +64,19 @@ def to_rosbags_qos(profile):
                t(profile.liveliness_lease_duration), profile.avoid_ros_namespace_conventions)
 
 
+RECORDER_DEPTH = 20000  # messages per topic the recorder may fall behind without a loss
+
+
 def compatible_qos(offered) -> QoSProfile:
-    """A KEEP_ALL subscription QoS that matches every offered publisher QoS."""
+    """
+    A subscription QoS that matches every offered publisher QoS, with a deep queue.
+
+    (KEEP_ALL would make reliable publishers wait for a lagging recorder: in realtime that
+    stalls the plant's timer; a 20000-deep KEEP_LAST queue loses nothing in practice.)
+    """
     reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
     transient = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE if reliable
                       else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
@@ -223,9 +232,10 @@ def main(args=None):
         executor = common.make_executor()
         executor.add_node(node)
         common.spin_forever(executor, should_stop=lambda: bool(stop), log=node.get_logger())
-        # drain: keep taking messages until nothing arrives for a moment
-        last = -1
-        while node.received != last:
+        # drain what has arrived: until nothing comes for 0.15 s, for 2 s at most (a graph
+        # that keeps publishing must not keep the recorder from closing)
+        last, t_end = -1, time.monotonic() + 2.0
+        while node.received != last and time.monotonic() < t_end:
             last = node.received
             for _ in range(3):
                 executor.spin_once(timeout_sec=0.05)

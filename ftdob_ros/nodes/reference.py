@@ -9,6 +9,8 @@ t measured from its first tick.
 
 from __future__ import annotations
 
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import JointTrajectory
@@ -33,20 +35,50 @@ class ReferenceNode(Node):
         self.lockstep = self.params['lockstep']
         self.reference = P.build_reference(self.params.values)
         self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
+        self.diag = common.Diagnostics(self, self._status)
         self.t0 = None
         self.last_clock = None
-        if self.lockstep:
+        self._last_move_ns = 0
+        if self.lockstep and self.get_parameter('use_sim_time').value:
+            # on sim time the node's clock already follows /clock: answer each tick from a
+            # clock jump callback instead of a second /clock subscription, and re-send the
+            # current reference while the clock stands still (the graph waits for it)
+            self._jump = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1),
+                              min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+                post_callback=self._on_jump)
+            self.create_timer(0.1, self._on_still, clock=common.steady_clock())
+        elif self.lockstep:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.CLOCK)
         else:
             self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._tick,
                                            clock=common.steady_clock())
-        self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, 'running')
         self.get_logger().info(f'reference {self.reference.params()}')
 
     def _on_params(self, names):
         self.reference = P.build_reference(self.params.values)
         self.get_logger().info(f'reference now {self.reference.params()}')
+
+    def _on_jump(self, jump):
+        self._tick_at(self.get_clock().now().nanoseconds)
+
+    def _on_still(self):
+        t_ns = self.get_clock().now().nanoseconds
+        still = common.now_steady_ns() - self._last_move_ns > 100_000_000
+        if self.last_clock is None or (t_ns == self.last_clock and still):
+            self._tick_at(t_ns, resend=True)
+
+    def _tick_at(self, t_ns, resend=False):
+        self.diag.count_in(topics.CLOCK)
+        if self.last_clock is not None and t_ns < self.last_clock:
+            self.throttle.warn('clock', 'the clock went backwards (plant restarted?)')
+        if t_ns == self.last_clock and not resend:
+            return
+        if t_ns != self.last_clock:
+            self._last_move_ns = common.now_steady_ns()
+        self.last_clock = t_ns
+        self._publish(t_ns, t_ns)
 
     def _on_clock(self, msg: ClockMsg):
         self.diag.count_in(topics.CLOCK)
