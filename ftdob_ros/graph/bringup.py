@@ -294,7 +294,6 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
     procs = {}
     codes = {}
     failed = []
-    t0 = time.monotonic()
     try:
         for name in names:
             if name == 'plant' and 'recorder' in procs:
@@ -355,7 +354,6 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
     code = 0 if not bad and not failed else 1
     if bad:
         say('bringup: nodes that failed: ' + ', '.join(f'{n} (exit {c})' for n, c in bad.items()))
-    del t0
     return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': monitor,
             'failed': failed}
 
