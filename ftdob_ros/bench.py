@@ -161,6 +161,4 @@ def report(figures: dict) -> str:
         f'batch of {b["members"]} mismatched plants: '
         f'{b["member_steps_per_s"] / 1e6:.2f} M member-steps/s (median of {len(b["runs"])})',
     ]
-    if 'graph' in figures:
-        lines.append(figures['graph_report'])
     return '\n'.join(lines)

@@ -14,7 +14,7 @@ from pathlib import Path
 from ftdob_ros.core.observers import OBSERVER_TYPES
 
 
-class CliError(Exception):
+class CliError(ValueError):
     """A user error: printed as one line, exit code 2."""
 
 
@@ -40,12 +40,16 @@ def cmd_sim(args) -> int:
         node_params = load_params_file(args.params)
         if args.observer:
             node_params['observer']['observer_type'] = args.observer
+        if args.dt:
+            node_params['plant']['rate_hz'] = 1.0 / args.dt
         sc = get_scenario(args.scenario) if args.scenario else None
         duration = args.duration or (sc.duration_s if sc else None)
         if duration is None:
             raise CliError('--duration is needed with --params and no scenario')
         result = simulate_params(node_params, duration, meta={'params_file': str(args.params)})
-        cycles, period, est_start = 2, None, 0.5
+        # Table 1 over the scenario's cycles if one is named; the period from the reference
+        cycles, est_start = (sc.cycles, sc.est_start_s) if sc else (2, 0.5)
+        period = None
     else:
         if not args.scenario:
             raise CliError('give a SCENARIO (or --params FILE)')
@@ -89,7 +93,6 @@ def cmd_bench(args) -> int:
         from ftdob_ros.graph import bench_graph
         figures = bench_graph.run(args)
         print(bench_graph.report(figures))
-        figures.pop('runs', None) if not args.json else None
     else:
         figures = bench.run(repeats=args.repeats)
         print(bench.report(figures))
@@ -212,10 +215,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except CliError as err:
-        print(f'ftdob {args.command}: {err}', file=sys.stderr)
-        return 2
-    except ValueError as err:  # invalid configuration, named by the core
+    except ValueError as err:  # a usage error, or an invalid configuration named by the core
         print(f'ftdob {args.command}: {err}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

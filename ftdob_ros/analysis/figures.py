@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
@@ -43,28 +44,29 @@ def overlay(runs, key: str, path, *, title: str, ylabel: str, true_key: str | No
     have = [r for r in runs if getattr(r, key) is not None]
     if not have:
         return None
-    fig, ax = plt.subplots(figsize=(8, 4))
+    lines = []  # (label, t, values, style) of what is drawn
     if true_key is not None and getattr(have[0], true_key) is not None:
-        ax.plot(have[0].t, getattr(have[0], true_key), 'k--', lw=1.2,
-                label='true' if len(have) == 1 else f'true (of the {have[0].label} run)')
+        lines.append(('true' if len(have) == 1 else f'true (of the {have[0].label} run)',
+                      have[0].t, getattr(have[0], true_key), {'color': 'k', 'ls': '--',
+                                                              'lw': 1.2}))
     for i, run in enumerate(have):
-        ax.plot(run.t, getattr(run, key), lw=1.0, color=_color(run.label, i), label=run.label)
+        lines.append((run.label, run.t, getattr(run, key),
+                      {'color': _color(run.label, i), 'lw': 1.0}))
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for label, t, v, style in lines:
+        ax.plot(t, v, label=label, **style)
     ax.set_xlabel('time t [s]')
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     if xlim:
         ax.set_xlim(*xlim)
-        import numpy as np
-        lo, hi = np.inf, -np.inf
-        for run in have + ([have[0]] if true_key else []):
-            for key_ in ([key] + ([true_key] if true_key else [])):
-                v = getattr(run, key_)
-                if v is None:
-                    continue
-                m = (run.t >= xlim[0]) & (run.t <= xlim[1])
-                if m.any():
-                    lo, hi = min(lo, float(np.min(v[m]))), max(hi, float(np.max(v[m])))
-        if np.isfinite(lo) and np.isfinite(hi):
+        # the y range of what is drawn inside the window (a start transient outside it
+        # would otherwise flatten everything)
+        shown = [v[(t >= xlim[0]) & (t <= xlim[1])] for _, t, v, _ in lines]
+        shown = [v for v in shown if v.size]
+        if shown:
+            lo = min(float(np.min(v)) for v in shown)
+            hi = max(float(np.max(v)) for v in shown)
             pad = 0.05 * (hi - lo) or 1.0
             ax.set_ylim(lo - pad, hi + pad)
     ax.grid(True, alpha=0.3)

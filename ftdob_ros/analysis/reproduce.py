@@ -16,9 +16,7 @@ from ftdob_ros.core.scenarios import COMPARED
 from ftdob_ros.core.scenarios import SCENARIOS
 
 KEYS_OPEN = ('est_rms', 'est_max')
-KEYS_CLOSED = KEYS_OPEN + ('max_abs_error', 'mean_abs_error', 'std_error')
-PAPER_TABLE1 = {'ftdob': (0.1484, 0.0205, 0.0212), 'ldob': (0.1857, 0.0420, 0.0261),
-                'eso': (0.4299, 0.2094, 0.1111)}
+KEYS_CLOSED = KEYS_OPEN + tuple(k for k, _ in tables.TABLE1)
 
 
 def run_all(observers=COMPARED, scenarios=None, dt=None):
@@ -104,10 +102,7 @@ def render_tables(metrics: dict, fmt: str = 'table') -> str:
                                 ('est_rms', 'RMS d~ [rad/s^2]'))
         blocks.append(tables.render(rows, fmt, cols, title=f'{name}: {sc.title}'))
     if 'dc_motor' in metrics:
-        paper = [(f'{ob} (paper, real motor)', dict(zip(('max_abs_error', 'mean_abs_error',
-                                                         'std_error'), v)))
-                 for ob, v in PAPER_TABLE1.items()]
-        blocks.append(tables.render(paper, fmt, tables.TABLE1,
+        blocks.append(tables.render(tables.paper_rows(), fmt, tables.TABLE1,
                                     title='Table 1 of the paper (experiment, for reference)'))
     return '\n\n'.join(blocks)
 

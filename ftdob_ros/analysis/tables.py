@@ -15,6 +15,16 @@ EXTRA = (('e_rms', 'RMS e [rad]'), ('e_iae', 'IAE [rad s]'), ('e_ise', 'ISE [rad
          ('u_rms', 'RMS u [V]'), ('u_max', 'max abs u [V]'), ('u_total_variation', 'TV(u) [V]'))
 COLUMNS = TABLE1 + EXTRA
 
+# the paper's Table 1 (experiment on the real motor): Me, mu_e, sigma_e [rad] of C1/C2/C3
+PAPER_TABLE1 = {'ftdob': (0.1484, 0.0205, 0.0212), 'ldob': (0.1857, 0.0420, 0.0261),
+                'eso': (0.4299, 0.2094, 0.1111)}
+
+
+def paper_rows():
+    """The paper's Table 1 as rows [(label, metrics)] for :func:`render`."""
+    return [(f'{ob} (paper, real motor)', dict(zip((k for k, _ in TABLE1), v)))
+            for ob, v in PAPER_TABLE1.items()]
+
 
 def _fmt(value) -> str:
     if value is None:

@@ -29,11 +29,14 @@ from ruamel.yaml import YAML
 from ruamel.yaml import YAMLError
 
 from ftdob_ros import topics
-from ftdob_ros.analysis.series import RunSeries
+from ftdob_ros.core import params as P
+from ftdob_ros.core.metrics import estimate_period
+from ftdob_ros.core.references import advance
+from ftdob_ros.core.series import RunSeries
 from ftdob_ros.core.timebase import NS_PER_S
 from ftdob_ros.core.timebase import stamp_to_ns
 
-DEFAULT_JOINT = 'motor_joint'
+DEFAULT_JOINT = P.defaults('observer')['joint_name']
 DATA_TOPICS = (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE,
                topics.DISTURBANCE_ESTIMATE, topics.TRUE_DISTURBANCE)
 SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
@@ -456,21 +459,6 @@ def _config_joint_name(meta: dict) -> str | None:
     return None
 
 
-def estimate_period(t: np.ndarray, x1d: np.ndarray) -> float | None:
-    """
-    Reference period [s]: median spacing of the upward crossings of x1d - mean(x1d).
-
-    Crossing times are interpolated linearly between samples; None with fewer than two
-    crossings (constant or too short a reference).
-    """
-    x = np.asarray(x1d, dtype=float) - float(np.mean(x1d))
-    k = np.nonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))[0]
-    if k.size < 2:
-        return None
-    tc = t[k] + (-x[k]) / (x[k + 1] - x[k]) * (t[k + 1] - t[k])
-    return float(np.median(np.diff(tc)))
-
-
 def _build_series(path: Path, loaded: _Loaded, joint_name: str | None) -> RunSeries:
     notes = list(loaded.notes)
     meta = _parse_custom(loaded.custom, notes)
@@ -617,17 +605,13 @@ def _reference(t_ns, msgs, notes):
     if stamps.size == 0:
         notes.append(f'{topics.REFERENCE} has no usable points: x1d not available')
         return None
-    r = np.asarray(values, dtype=float)
-    pos = np.searchsorted(stamps, t_ns, side='right') - 1
-    idx = np.maximum(pos, 0)
-    exact = (pos >= 0) & (stamps[idx] == t_ns)
-    dt = (t_ns - stamps[idx]) / NS_PER_S
-    taylor = r[idx, 0] + r[idx, 1] * dt + r[idx, 2] * dt * dt / 2.0
+    r, idx, exact = _hold(t_ns, stamps, values)
+    x1d = advance(r.T, (t_ns - stamps[idx]) / NS_PER_S)[0]  # exact where the stamps match
     missed = int(t_ns.size - exact.sum())
     if missed:
         notes.append(f'x1d: {missed} of {t_ns.size} samples have no {topics.REFERENCE} with '
                      'their stamp (the latest reference advanced by Taylor)')
-    return np.where(exact, r[idx, 0], taylor)
+    return x1d
 
 
 def _observer_change_notes(meta: dict, t_ns, notes: list) -> None:

@@ -23,11 +23,10 @@ from typing import TYPE_CHECKING
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2 import WriterError
-from rosbags.typesys import get_typestore
-from rosbags.typesys import Stores
 
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import BagError
+from ftdob_ros.bag.reader import jazzy_typestore
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -117,7 +116,7 @@ class BagWriter:
         if self.path.exists():
             raise BagError(f'{self.path} exists already; a bag is never overwritten, '
                            'choose a new directory')
-        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._typestore = jazzy_typestore()
         self._topics: dict[str, dict] = {}
         self._connections = {}
         self._counts: dict[str, int] = {}

@@ -50,27 +50,3 @@ def clip(x, limit):
     if isinstance(x, _SCALARS):
         return -limit if x < -limit else (limit if x > limit else x)
     return np.clip(x, -limit, limit)
-
-
-def all_finite(values) -> bool:
-    """Return True when every element of a float, array or sequence of those is finite."""
-    if isinstance(values, _SCALARS):
-        return math.isfinite(values)
-    if isinstance(values, np.ndarray):
-        return bool(np.isfinite(values).all())
-    for v in values:
-        if isinstance(v, _SCALARS):
-            if not math.isfinite(v):
-                return False
-        elif not bool(np.isfinite(v).all()):
-            return False
-    return True
-
-
-def is_batch(x) -> bool:
-    """Return True when ``x`` (a component or a sequence of components) holds arrays."""
-    if isinstance(x, np.ndarray) and x.ndim > 0:
-        return True
-    if isinstance(x, (tuple, list)):
-        return any(isinstance(v, np.ndarray) and v.ndim > 0 for v in x)
-    return False

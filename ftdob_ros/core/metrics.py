@@ -147,3 +147,18 @@ def control_effort(t, u) -> dict:
     t, u = _series(t, u, 'inputs')
     return {'u_rms': float(np.sqrt(np.mean(u * u))), 'u_max': float(np.max(np.abs(u))),
             'u_total_variation': float(np.sum(np.abs(np.diff(u))))}
+
+
+def estimate_period(t: np.ndarray, x1d: np.ndarray) -> float | None:
+    """
+    Reference period [s]: median spacing of the upward crossings of x1d - mean(x1d).
+
+    Crossing times are interpolated linearly between samples; None with fewer than two
+    crossings (constant or too short a reference).
+    """
+    x = np.asarray(x1d, dtype=float) - float(np.mean(x1d))
+    k = np.nonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))[0]
+    if k.size < 2:
+        return None
+    tc = t[k] + (-x[k]) / (x[k + 1] - x[k]) * (t[k + 1] - t[k])
+    return float(np.median(np.diff(tc)))

@@ -190,5 +190,10 @@ def mechanical_nominal() -> FrictionModel:
 
 
 def dc_motor_nominal() -> FrictionModel:
-    """Nominal DC motor model (36) with the paper's identified values."""
-    return DCMotorParameters().model()
+    """
+    Nominal DC motor model (36): theta = (Kt/J, B/J, tau_c/J) = (3, 3.6, 2) for the paper's
+    Kt = 0.15, J = 0.05, B = 0.18, tau_c = 0.1, S_f = tanh(500 x2). The ratios are written
+    out (0.15 / 0.05 is 2.9999999999999996 in floating point): this is the one definition the
+    scenarios, the node defaults and the tests share.
+    """
+    return FrictionModel(3.0, 3.6, 2.0, Coulomb('tanh', 500.0), name='dc_motor_nominal')

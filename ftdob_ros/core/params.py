@@ -22,6 +22,7 @@ from ftdob_ros.core import references as refs
 from ftdob_ros.core.backstepping import Backstepping
 from ftdob_ros.core.plant import Encoder
 from ftdob_ros.core.plant import Plant
+from ftdob_ros.core.profiles import Constant
 from ftdob_ros.core.profiles import parse_profile
 from ftdob_ros.core.timebase import period_ns
 
@@ -75,14 +76,25 @@ COMMON = (
        read_only=True),
 )
 
+
+def nominal_params(model) -> dict:
+    """The nominal.* parameters that describe a FrictionModel."""
+    return {f'nominal.{k}': v for k, v in model.params().items()}
+
+
+_N = nominal_params(models.dc_motor_nominal())  # defaults: the paper's DC motor (36)
+
 NOMINAL = (
-    _p('nominal.theta1', 3.0, 'Nominal input gain theta1 = Kt/J of (36)/(32)', 'rad/s^2/V',
-       1e-9, BIG),
-    _p('nominal.theta2', 3.6, 'Nominal viscous coefficient theta2 = B/J', '1/s', 0.0, BIG),
-    _p('nominal.theta3', 2.0, 'Nominal Coulomb level theta3 = tau_c/J', 'rad/s^2', 0.0, BIG),
-    _p('nominal.coulomb', 'tanh', 'Nominal Coulomb shape S_f', choices=models.COULOMB_MODELS),
-    _p('nominal.coulomb_slope', 500.0, 'Slope of tanh(slope x2) in the nominal S_f', 's/rad',
-       1e-9, BIG),
+    _p('nominal.theta1', _N['nominal.theta1'], 'Nominal input gain theta1 = Kt/J of (36)/(32)',
+       'rad/s^2/V', 1e-9, BIG),
+    _p('nominal.theta2', _N['nominal.theta2'], 'Nominal viscous coefficient theta2 = B/J',
+       '1/s', 0.0, BIG),
+    _p('nominal.theta3', _N['nominal.theta3'], 'Nominal Coulomb level theta3 = tau_c/J',
+       'rad/s^2', 0.0, BIG),
+    _p('nominal.coulomb', _N['nominal.coulomb'], 'Nominal Coulomb shape S_f',
+       choices=models.COULOMB_MODELS),
+    _p('nominal.coulomb_slope', _N['nominal.coulomb_slope'], 'Slope of tanh(slope x2) in the '
+       'nominal S_f', 's/rad', 1e-9, BIG),
 )
 
 PLANT = COMMON + (
@@ -254,7 +266,7 @@ def build_nominal(p: dict) -> models.FrictionModel:
 
 
 def _is_zero(profile) -> bool:
-    return profile.spec() == 'constant(value=0.0)'
+    return isinstance(profile, Constant) and profile.value == 0.0
 
 
 def build_plant(params: dict):
@@ -274,7 +286,7 @@ def build_plant(params: dict):
                                          p['motor.tau_c'], coulomb)
         model = motor.model()
         load = parse_profile(p['load_torque'])
-        if load.spec() != 'constant(value=0.0)':
+        if not _is_zero(load):
             load = (-1.0 / motor.J) * load  # J x2' = ... - tau_L
             disturbance = load if _is_zero(disturbance) else disturbance + load
     else:
@@ -311,16 +323,17 @@ def build_reference(params: dict) -> refs.Reference:
     """Reference trajectory from reference parameters."""
     p = check_types('reference', params)
     kind = p['reference_type']
-    if kind == 'sine':
-        return refs.Sine(p['amplitude'], p['frequency'], p['phase'], p['offset'])
-    if kind == 'smooth_step':
-        return refs.SmoothStep(p['amplitude'], p['start_time'], p['rise_time'], p['offset'])
-    if kind == 'smooth_square':
-        return refs.SmoothSquare(p['amplitude'], p['frequency'], p['rise_time'], p['offset'])
-    if kind == 'chirp':
-        return refs.Chirp(p['amplitude'], p['frequency'], p['f1'], p['chirp_duration'],
-                          p['phase'], p['offset'])
-    return refs.Constant(p['offset'])
+    # which parameters each reference type takes, under its constructor's argument names
+    args = {'sine': {'amplitude': 'amplitude', 'frequency': 'frequency', 'phase': 'phase',
+                     'offset': 'offset'},
+            'smooth_step': {'amplitude': 'amplitude', 'start_time': 'start_time',
+                            'rise_time': 'rise_time', 'offset': 'offset'},
+            'smooth_square': {'amplitude': 'amplitude', 'frequency': 'frequency',
+                              'rise_time': 'rise_time', 'offset': 'offset'},
+            'chirp': {'amplitude': 'amplitude', 'f0': 'frequency', 'f1': 'f1',
+                      'duration': 'chirp_duration', 'phase': 'phase', 'offset': 'offset'},
+            'constant': {'offset': 'offset'}}[kind]
+    return refs.make_reference(kind, **{arg: p[name] for arg, name in args.items()})
 
 
 def build_recorder(params: dict) -> dict:

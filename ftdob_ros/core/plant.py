@@ -49,17 +49,7 @@ class Plant:
         if not isinstance(substeps, int) or substeps < 1:
             raise ValueError(f'substeps must be an integer >= 1, got {substeps!r}')
         self.substeps = substeps
-        self._x0 = self._initial(x0)
-        self.x = self._x0
-
-    def _initial(self, x0):
-        if x0 is None:
-            return (0.0,) * self.n
-        return validation.state('x0', x0, self.n)
-
-    def reset(self, x0=None):
-        """Return the plant to ``x0`` (or the constructor's initial state)."""
-        self.x = self._initial(x0) if x0 is not None else self._x0
+        self.x = (0.0,) * self.n if x0 is None else validation.state('x0', x0, self.n)
 
     def saturate(self, u):
         """Apply the actuator limit to a commanded input."""
@@ -168,9 +158,9 @@ class Encoder:
         """True for the ideal sensor."""
         return self.counts_per_rev == 0
 
-    def reset(self):
-        """Forget the previous count (the next velocity is zero)."""
-        self._last_position = None
+    def carry_over(self, other: Encoder):
+        """Continue counting where ``other`` stopped (a reconfigured sensor, same shaft)."""
+        self._last_position = other._last_position
 
     def measure(self, x, dt: float):
         """

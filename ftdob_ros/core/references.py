@@ -231,6 +231,15 @@ class Chirp(Reference):
                 'duration': self.duration, 'phase': self.phase, 'offset': self.offset}
 
 
+def advance(point, h):
+    """
+    A reference point (x1d, x1d', x1d'') at time t, advanced to t + h by its derivatives
+    (second-order Taylor; exact at h = 0). Works on floats and arrays.
+    """
+    r0, r1, r2 = point
+    return (r0 + r1 * h + 0.5 * r2 * h * h, r1 + r2 * h, r2)
+
+
 def make_reference(kind: str, **kwargs) -> Reference:
     """
     Build a reference by name: sine, smooth_step, smooth_square, chirp, constant.

@@ -23,19 +23,17 @@ import math
 from dataclasses import dataclass
 from dataclasses import field
 
+from ftdob_ros.core import models
 from ftdob_ros.core import params as P
 from ftdob_ros.core.profiles import parse_profile
-from ftdob_ros.core.simulator import control_state  # noqa: F401  (re-exported for callers)
 from ftdob_ros.core.simulator import run
 from ftdob_ros.core.simulator import SimResult
-from ftdob_ros.core.timebase import period_ns
 from ftdob_ros.core.timebase import to_ns
 
 COMPARED = ('ftdob', 'ldob', 'eso')
 
 # Section 5.1: mechanical system (31) and nominal model (32)
-_MECH_NOMINAL = {'nominal.theta1': 5.0, 'nominal.theta2': 8.0, 'nominal.theta3': 0.0,
-                 'nominal.coulomb': 'sign', 'nominal.coulomb_slope': 500.0}
+_MECH_NOMINAL = P.nominal_params(models.mechanical_nominal())
 _MECH_PLANT = {'model': 'mechanical', 'mechanical.theta1': 10.0, 'mechanical.theta2': 15.0,
                'mechanical.theta3': 5.0, 'coulomb': 'sign', 'encoder_counts_per_rev': 0,
                'rate_hz': 10000.0, 'substeps': 1}  # integration step 1e-4 s
@@ -43,10 +41,7 @@ _SIM_GAINS = {'ftdob.r1': 125.0, 'ftdob.r2': 100.0, 'ftdob.c': 5.0, 'ldob.k': 12
               'eso.w': 125.0}
 
 # Section 5.2: the nominal DC motor model (36): theta = (Kt/J, B/J, tau_c/J)
-# Kt = 0.15 N m/V, J = 0.05 kg m^2, B = 0.18 N m s/rad, tau_c = 0.1 N m
-_MOTOR_NOMINAL = {'nominal.theta1': 3.0, 'nominal.theta2': 3.6, 'nominal.theta3': 2.0,
-                  'nominal.coulomb': 'tanh',
-                  'nominal.coulomb_slope': 500.0}
+_MOTOR_NOMINAL = P.nominal_params(models.dc_motor_nominal())
 
 # The simulated motor is not the identified model. Each difference has a physical cause,
 # fixed before any run (nothing here was tuned towards a result):
@@ -225,8 +220,3 @@ def get_scenario(name: str) -> Scenario:
     if name not in SCENARIOS:
         raise ValueError(f'unknown scenario {name!r}; known: {", ".join(SCENARIOS)}')
     return SCENARIOS[name]
-
-
-def check_period(node_params: dict):
-    """Sample period of a parameter set in ns (validates the plant parameters)."""
-    return period_ns(P.check_types('plant', node_params['plant'])['rate_hz'])

@@ -175,6 +175,39 @@ def control_state(y, observer, use_state_estimate: bool):
     return state_estimate(y, observer) if use_state_estimate else y
 
 
+# The steps of one sample, shared by run() below and the nodes (plant, observer), so that
+# the graph computes exactly what the offline simulator computes.
+
+def measure(plant: Plant, sensor: Encoder, nominal, effort, t_ns: int, dt_ns: int):
+    """
+    Steps 1-2: the measured state and the true lumped disturbance (32) at sample t_k.
+
+    ``effort`` is the input applied over (t_{k-1}, t_k]; ``dt_ns`` the time since the last
+    measurement (the encoder's difference velocity divides by it).
+    """
+    x = plant.x
+    y = sensor.measure(x, seconds(dt_ns))
+    return y, plant.lumped_disturbance(x, effort, seconds(t_ns), nominal)
+
+
+def observe(observer, y, effort, dt):
+    """
+    Step 4: the estimate at sample t_k. ``dt`` None marks the first sample (start, restart,
+    time jump): the observer starts from the measurement with d_hat = 0 (bumpless).
+    """
+    if dt is None:
+        observer.reset(y, 0.0)
+        return observer.estimate
+    return observer.update(y, effort, dt)
+
+
+def actuate(plant: Plant, u_cmd, t_ns: int, dt_ns: int):
+    """Step 6: saturate the command, hold it over the sample, integrate; the applied u."""
+    u = plant.saturate(u_cmd)
+    plant.step(u, t_ns, dt_ns)
+    return u
+
+
 def run(*, plant: Plant, nominal, observer, dt_ns: int, steps: int, controller=None,
         reference=None, open_loop=None, sensor: Encoder | None = None,
         use_state_estimate: bool = False, meta: dict | None = None) -> SimResult:
@@ -223,13 +256,8 @@ def run(*, plant: Plant, nominal, observer, dt_ns: int, steps: int, controller=N
         t_ns = k * dt_ns
         t = seconds(t_ns)
         x = plant.x
-        y = sensor.measure(x, dt)                                   # 1
-        d = plant.lumped_disturbance(x, effort, t, nominal)         # 2, (32)
-        if k == 0:
-            observer.reset(y, 0.0)                                  # 4: start at the measurement
-            d_hat = observer.estimate
-        else:
-            d_hat = observer.update(y, effort, dt)                  # 4
+        y, d = measure(plant, sensor, nominal, effort, t_ns, dt_ns)  # 1, 2 (32)
+        d_hat = observe(observer, y, effort, dt if k else None)     # 4
         if controller is not None:
             r = reference.evaluate(t, n)                            # 3
             u_cmd = controller.command(control_state(y, observer, use_state_estimate),
@@ -237,10 +265,10 @@ def run(*, plant: Plant, nominal, observer, dt_ns: int, steps: int, controller=N
             rows_r.append(r)
         else:
             u_cmd = open_loop(t)                                    # 5 (open loop)
-        u = plant.saturate(u_cmd)
-        if not (math.isfinite(u) and math.isfinite(d_hat)):
+        if not (math.isfinite(u_cmd) and math.isfinite(d_hat)):
             raise SimulationError(f'non-finite input or estimate at t = {t} s '
-                                  f'(u = {u}, d_hat = {d_hat})')
+                                  f'(u = {u_cmd}, d_hat = {d_hat})')
+        u = actuate(plant, u_cmd, t_ns, dt_ns)                      # 6
         rows_x.append(x)
         rows_y.append(y)
         rows_eff.append(effort)
@@ -250,7 +278,6 @@ def run(*, plant: Plant, nominal, observer, dt_ns: int, steps: int, controller=N
         rows_dh.append(d_hat)
         if has_xh:
             rows_xh.append(observer.state_estimate)
-        plant.step(u, t_ns, dt_ns)                                  # 6
         effort = u
     return SimResult(
         t_ns=np.arange(steps, dtype=np.int64) * dt_ns,

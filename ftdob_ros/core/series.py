@@ -1,0 +1,66 @@
+"""
+One run as aligned sampled series, whatever it came from (an offline result or a bag).
+
+Plain data, numpy only: the bag reader builds it, the analysis reads it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from dataclasses import field
+
+import numpy as np
+
+from ftdob_ros.core.timebase import NS_PER_S
+
+
+@dataclass
+class RunSeries:
+    """
+    Aligned series of one run; every array has one entry per sample (N,).
+
+    Attributes
+    ----------
+    label : str
+        Row label (observer type, or the file/directory name).
+    t_ns : ndarray int64
+        Sample stamps [ns].
+    position, velocity : ndarray
+        Measured x1 [rad], x2 [rad/s].
+    u : ndarray or None
+        Commanded input u_k [V].
+    x1d : ndarray or None
+        Reference position [rad].
+    d, d_hat : ndarray or None
+        True lumped disturbance and its estimate [rad/s^2].
+    meta : dict
+        Configuration (observer type, gains, scenario), and ``missing``: what the source
+        did not have.
+    """
+
+    label: str
+    t_ns: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    u: np.ndarray | None = None
+    x1d: np.ndarray | None = None
+    d: np.ndarray | None = None
+    d_hat: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time since the first sample [s]."""
+        return (self.t_ns - self.t_ns[0]) / NS_PER_S
+
+    @property
+    def e(self):
+        """Tracking error x1 - x1d [rad], or None without a reference."""
+        return None if self.x1d is None else self.position - self.x1d
+
+    @property
+    def est_error(self):
+        """Estimation error d_hat - d [rad/s^2], or None."""
+        if self.d is None or self.d_hat is None:
+            return None
+        return self.d_hat - self.d
