@@ -28,11 +28,9 @@ not installed.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
-from ftdob_ros import topics
 
 PACKAGE = 'ftdob_ros'
 DEFAULT_CONFIG = 'dc_motor.yaml'
@@ -43,8 +41,9 @@ class LaunchArgumentError(ValueError):
 
 
 def node_names(record: bool) -> list[str]:
-    """The nodes this launch starts, in ``ftdob bringup``'s order (the recorder if recording)."""
-    return [name for name in topics.NODES if record or name != 'recorder']
+    """The nodes this launch starts: ``ftdob bringup``'s list, in its order."""
+    from ftdob_ros.graph.bringup import node_names as bringup_node_names
+    return bringup_node_names(record)
 
 
 def default_params_file() -> str:
@@ -118,25 +117,18 @@ def node_overrides(params_file, *, observer_type: str = '', lockstep: str = '',
             params['use_sim_time'] = effective_lockstep
     if duration is not None:
         out['plant']['duration_s'] = duration
-    # lockstep: the first sample waits for every /joint_states subscriber (observer,
-    # controller and the recorder), so that nothing of the run is lost
-    out['plant']['start_subscribers'] = 2 + bool(record)
+    # what bringup adds: the plant waits for every /joint_states subscriber, and the
+    # recorder's output, storage and run configuration
+    try:
+        graph = bringup.graph_params(node_params, record=record or None, storage=storage,
+                                     params_file=params_file)
+        bringup.apply_overrides(graph)
+    except bringup.BringupError as err:
+        raise LaunchArgumentError(f'record:={record}: {err}' if record else str(err)) from err
+    out['plant']['start_subscribers'] = graph['plant']['start_subscribers']
     if record:
-        output = os.path.abspath(record)
-        if os.path.exists(output):
-            raise LaunchArgumentError(f'record:={record}: {output} exists already: a bag is '
-                                      f'never overwritten')
-        recorder = dict(node_params.get('recorder', {}))
-        recorder.update({'output': output, 'storage': storage,
-                         'lockstep': effective_lockstep})
-        node_params['recorder'] = recorder
-        try:
-            node_params = bringup.apply_overrides(node_params)
-        except bringup.BringupError as err:
-            raise LaunchArgumentError(str(err)) from err
-        run_config = bringup.run_config(node_params, params_file=params_file)
-        out['recorder'].update({'output': output, 'storage': storage,
-                                'run_config': json.dumps(run_config)})
+        out['recorder'].update({k: graph['recorder'][k]
+                                for k in ('output', 'storage', 'run_config')})
     return out
 
 

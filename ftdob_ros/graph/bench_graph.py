@@ -14,6 +14,7 @@ from __future__ import annotations
 import statistics
 
 from ftdob_ros.graph import config
+from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.graph.bringup import bringup
 
@@ -29,6 +30,10 @@ def _run(params, say, **kw):
     if result['code'] != 0:
         raise RuntimeError('a benchmark run failed:\n' + '\n'.join(result['summary']))
     return result
+
+
+def _me(result):
+    return result['table1']['max_abs_error'] if result['table1'] else None
 
 
 def _median(values):
@@ -68,15 +73,14 @@ def run(args, say=print) -> dict:
     load = int(getattr(args, 'load', 0) or 0)
     if load:
         say(f'realtime at 1000 Hz with {load} busy processes loading the cores ...')
-        hogs = _hogs(load, 3600)
+        hogs = launcher.busy_processes(load, 3600)
         try:
             stats, mes = [], []
             for _ in range(repeats):
                 p = _params(args, lockstep=False, duration=10.0)
                 result = _run(p, quiet, collect=True)
                 stats.append(result['stats'])
-                line = [ln for ln in result['summary'] if ln.startswith('Me = ')]
-                mes.append(float(line[0].split()[2]) if line else None)
+                mes.append(_me(result))
         finally:
             for h in hogs:
                 h.kill()
@@ -90,18 +94,8 @@ def run(args, say=print) -> dict:
     say('tracking: Me of realtime (1000 Hz) against lockstep, 10 s each ...')
     for mode, lockstep in (('lockstep', True), ('realtime', False)):
         result = _run(_params(args, lockstep=lockstep, duration=10.0), quiet, collect=True)
-        line = [ln for ln in result['summary'] if ln.startswith('Me = ')]
-        out['tracking'][mode] = float(line[0].split()[2]) if line else None
+        out['tracking'][mode] = _me(result)
     return out
-
-
-def _hogs(n, seconds):
-    """``n`` processes that keep a core busy for at most ``seconds``."""
-    import subprocess
-    import sys
-    code = (f'import time\nend = time.monotonic() + {seconds}\n'
-            'while time.monotonic() < end:\n    pass\n')
-    return [subprocess.Popen([sys.executable, '-c', code]) for _ in range(n)]
 
 
 def report(f: dict) -> str:

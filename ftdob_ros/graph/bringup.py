@@ -10,7 +10,6 @@ status changes, and exits non-zero if any node failed or did not stop.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import tempfile
@@ -23,6 +22,9 @@ import yaml
 from ftdob_ros import topics
 from ftdob_ros.core import metrics as M
 from ftdob_ros.core import params as P
+from ftdob_ros.core.references import advance
+from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 
@@ -62,6 +64,41 @@ def apply_overrides(node_params: dict, *, observer=None, lockstep=None, duration
     return out
 
 
+def node_names(record: bool) -> list:
+    """The nodes of the graph in start order (topics.NODES), the recorder only if recording."""
+    return [n for n in topics.NODES if record or n != 'recorder']
+
+
+STOP_ORDER = tuple(reversed(topics.NODES))  # the graph first, the recorder last
+
+
+def graph_params(node_params: dict, *, record=None, storage: str = 'mcap',
+                 collect: bool = False, params_file=None, scenario=None) -> dict:
+    """
+    The parameters the graph's nodes run with: the plant starts once every /joint_states
+    subscriber is there (observer, controller, recorder, bringup's monitor), and with a
+    bag directory the recorder gets its output, storage and the run's configuration.
+
+    Raises
+    ------
+    BringupError
+        The bag directory exists (a bag is never overwritten).
+    """
+    out = {k: dict(v) for k, v in node_params.items()}
+    out['plant']['start_subscribers'] = 2 + bool(record) + bool(collect)
+    out.pop('recorder', None)
+    if record:
+        if Path(record).exists():
+            raise BringupError(f'{record} exists already: a bag is never overwritten')
+        rec = dict(node_params.get('recorder', {}))
+        rec.update({'output': str(Path(record).absolute()), 'storage': storage,
+                    'lockstep': bool(out['plant'].get('lockstep', False)),
+                    'run_config': json.dumps(run_config(out, params_file=params_file,
+                                                        scenario=scenario))})
+        out['recorder'] = rec
+    return out
+
+
 def run_config(node_params: dict, *, params_file=None, scenario=None) -> dict:
     """The configuration the recorder stores in the bag."""
     return {'scenario': scenario, 'params_file': str(params_file) if params_file else None,
@@ -92,7 +129,7 @@ class Monitor:
         self.complete = None
         self.plant_status = {}
         self.recorder_waiting = None   # topics the recorder has no publisher for yet
-        self.states = []
+        self.states = {}
         self.refs = {}
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
                                       qos.DIAGNOSTICS)
@@ -123,37 +160,31 @@ class Monitor:
                 self.levels[st.name] = (level, st.message)
 
     def _on_state(self, msg):
-        s = msg.header.stamp
         if msg.position:
-            self.states.append((s.sec * 1_000_000_000 + s.nanosec, msg.position[0]))
+            self.states[stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)] = \
+                msg.position[0]  # a re-sent state keeps its last value
 
     def _on_ref(self, msg):
-        s = msg.header.stamp
         if msg.points and msg.points[0].positions:
             p = msg.points[0]
-            self.refs[s.sec * 1_000_000_000 + s.nanosec] = (
+            self.refs[stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)] = (
                 p.positions[0], p.velocities[0] if p.velocities else 0.0,
                 p.accelerations[0] if p.accelerations else 0.0)
 
     def tracking(self):
-        """(t [s], e [rad]) from what was collected (reference advanced to state stamps)."""
+        """(t [s] from the first sample, e [rad]): the reference advanced to each state."""
         import numpy as np
 
         if not self.states or not self.refs:
             return None
-        states = dict(self.states)  # a re-sent state keeps its last value
-        ref_stamps = np.array(sorted(self.refs))
-        t, e = [], []
-        for stamp in sorted(states):
-            i = np.searchsorted(ref_stamps, stamp, side='right') - 1
-            if i < 0:
-                continue
-            rs = int(ref_stamps[i])
-            r0, r1, r2 = self.refs[rs]
-            h = (stamp - rs) * 1e-9
-            t.append(stamp * 1e-9)
-            e.append(states[stamp] - (r0 + r1 * h + 0.5 * r2 * h * h))
-        return np.array(t), np.array(e)
+        stamps = np.array(sorted(self.states), dtype=np.int64)
+        ref_stamps = np.array(sorted(self.refs), dtype=np.int64)
+        i = np.searchsorted(ref_stamps, stamps, side='right') - 1
+        stamps, i = stamps[i >= 0], i[i >= 0]
+        r = np.array([self.refs[int(s)] for s in ref_stamps])[i]
+        x1d = advance(r.T, (stamps - ref_stamps[i]) / NS_PER_S)[0]
+        e = np.array([self.states[int(s)] for s in stamps]) - x1d
+        return (stamps - stamps[0]) / NS_PER_S, e
 
 
 def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
@@ -174,7 +205,6 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
         got = monitor.tracking()
         if got is not None:
             t, e = got
-            t = t - t[0]
             samples = int(t.size)
     if stats:
         samples = stats.get('samples', samples)
@@ -191,14 +221,16 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
             lat = (f'   latency p50 {stats["latency_p50_ms"]:.3f} ms, '
                    f'p99 {stats["latency_p99_ms"]:.3f} ms')
         lines.append(f'late commands: {100 * stats["late_fraction"]:.2f} %{lat}')
-    if t is not None and e is not None and period and e is not None and len(e) > 1:
+    table1 = None
+    if e is not None and period and len(e) > 1:
         try:
-            m = M.table1(t, e, period, 2)
-            lines.append(f'Me = {m["max_abs_error"]:.6g} rad   mu_e = {m["mean_abs_error"]:.6g} '
-                         f'rad   sigma_e = {m["std_error"]:.6g} rad   (last 2 periods)')
+            table1 = M.table1(t, e, period, 2)
+            lines.append(f'Me = {table1["max_abs_error"]:.6g} rad   mu_e = '
+                         f'{table1["mean_abs_error"]:.6g} rad   sigma_e = '
+                         f'{table1["std_error"]:.6g} rad   (last 2 periods)')
         except M.MetricsError as err:
             lines.append(f'Table 1 not available: {err}')
-    return lines
+    return lines, table1
 
 
 def _write_params(node_params, directory) -> Path:
@@ -211,8 +243,9 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
             domain_id=None, params_file=None, quiet=False, say=print, timeout_s=None,
             scenario=None, collect=True) -> dict:
     """
-    Run the graph; returns {'code', 'summary', 'stats', 'bag', 'wall_s', 'nodes': {name:
-    exit code}}. ``duration`` is already in node_params (plant.duration_s) unless given.
+    Run the graph; returns {'code', 'summary' (lines), 'table1' (Me, mu_e, sigma_e or None),
+    'stats' (the plant's timing), 'bag', 'wall_s', 'nodes': {name: exit code}}.
+    ``duration`` is already in node_params (plant.duration_s) unless given.
     """
     if duration is not None:
         node_params = apply_overrides(node_params, duration=duration)
@@ -223,21 +256,12 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
     domain = domain_id if domain_id is not None else launcher.private_domain_id()
     tmp = tempfile.TemporaryDirectory(prefix='ftdob_bringup_')
     stats_file = Path(tmp.name) / 'plant_stats.json'
-    node_params = {k: dict(v) for k, v in node_params.items()}
+    collect = collect and not record  # with a bag, the summary reads the bag
+    node_params = graph_params(node_params, record=record, storage=storage, collect=collect,
+                               params_file=params_file, scenario=scenario)
     node_params['plant']['stats_file'] = str(stats_file)
-    # lockstep starts once every /joint_states subscriber of the graph is there
-    node_params['plant']['start_subscribers'] = 2 + bool(record) + bool(collect and not record)
     if record:
-        rec = dict(node_params.get('recorder', {}))
-        rec.update({'output': str(record), 'storage': storage, 'lockstep': lockstep,
-                    'run_config': json.dumps(run_config(node_params, params_file=params_file,
-                                                        scenario=scenario))})
-        node_params['recorder'] = rec
-        if Path(record).exists():
-            raise BringupError(f'{record} exists already: a bag is never overwritten')
         Path(record).parent.mkdir(parents=True, exist_ok=True)
-    else:
-        node_params.pop('recorder', None)
     params_path = _write_params(node_params, tmp.name)
     say(f'bringup: {"lockstep" if lockstep else "realtime"}, observer '
         f'{node_params["observer"].get("observer_type", "ftdob")}, ROS_DOMAIN_ID={domain}'
@@ -245,17 +269,16 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
     try:
         if compose:
             result = _run_composed(node_params, params_path, domain, say, timeout_s,
-                                   collect=collect and not record)
+                                   collect=collect)
         else:
             result = _run_processes(node_params, params_path, domain, say, quiet, timeout_s,
-                                    collect=collect and not record)
+                                    collect=collect)
         stats = json.loads(stats_file.read_text()) if stats_file.exists() else None
         result['stats'] = stats
         result['bag'] = str(record) if record else None
-        result['summary'] = summary_lines(node_params, result['wall_s'],
-                                          result.pop('monitor', None),
-                                          bag=record if record and Path(record).exists()
-                                          else None, stats=stats)
+        result['summary'], result['table1'] = summary_lines(
+            node_params, result['wall_s'], result.pop('monitor', None),
+            bag=record if record and Path(record).exists() else None, stats=stats)
         return result
     finally:
         tmp.cleanup()
@@ -279,16 +302,17 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
     from rclpy.context import Context
 
     env = launcher.graph_env(domain)
-    names = [n for n in topics.NODES if n in node_params]
+    names = node_names('recorder' in node_params)
     flag, old = _interrupted()
     context = Context()
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    from rclpy.experimental import EventsExecutor
     from rclpy.task import Future
+
+    from ftdob_ros.nodes.common import make_executor
     monitor = Monitor(context, collect=collect, say=say)
-    executor = EventsExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(monitor.node)
     never = Future()
     procs = {}
@@ -325,9 +349,7 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
         if 'recorder' in procs and monitor.complete:
             time.sleep(0.5)  # the last samples reach the recorder
         # stop: the graph first, the recorder last so it sees everything
-        order = [n for n in ('plant', 'controller', 'observer', 'reference', 'recorder')
-                 if n in procs]
-        for n in order:
+        for n in [n for n in STOP_ORDER if n in procs]:
             p = procs[n]
             if p.running:
                 p.interrupt()
@@ -405,10 +427,9 @@ def _run_composed(node_params, params_path, domain, say, timeout_s, collect):
         monitor = Monitor(context, collect=collect, say=say)
         executor = common.make_executor(context)
         executor.add_node(monitor.node)
-        for name in topics.NODES:
-            if name in node_params:
-                nodes[name] = classes[name](context=context)
-                executor.add_node(nodes[name])
+        for name in node_names('recorder' in node_params):
+            nodes[name] = classes[name](context=context)
+            executor.add_node(nodes[name])
         t_start = time.monotonic()
         from rclpy.task import Future
         never = Future()
@@ -422,15 +443,14 @@ def _run_composed(node_params, params_path, domain, say, timeout_s, collect):
             say(f'bringup: plant reports {monitor.complete}')
         for _ in range(5):
             executor.spin_once(timeout_sec=0.02)
-        for name in ('plant', 'controller', 'observer', 'reference', 'recorder'):
-            if name in nodes:
-                try:
-                    nodes[name].shutdown()
-                    codes[name] = 0
-                except Exception as err:  # noqa: BLE001
-                    say(f'bringup: {name} failed to shut down: {err}')
-                    codes[name] = 1
-                nodes[name].destroy_node()
+        for name in [n for n in STOP_ORDER if n in nodes]:
+            try:
+                nodes[name].shutdown()
+                codes[name] = 0
+            except Exception as err:  # noqa: BLE001
+                say(f'bringup: {name} failed to shut down: {err}')
+                codes[name] = 1
+            nodes[name].destroy_node()
     finally:
         for s, h in old.items():
             signal.signal(s, h)
@@ -458,8 +478,3 @@ def main_bringup(args) -> int:
         return 2
     print('\n'.join(result['summary']), flush=True)
     return result['code']
-
-
-def finite_or_none(v):
-    """JSON-friendly float."""
-    return v if isinstance(v, float) and math.isfinite(v) else None

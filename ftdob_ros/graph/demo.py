@@ -12,7 +12,6 @@ from pathlib import Path
 
 from ftdob_ros.analysis import figures
 from ftdob_ros.analysis import tables
-from ftdob_ros.analysis.reproduce import PAPER_TABLE1
 from ftdob_ros.analysis.series import analyze
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.core.scenarios import COMPARED
@@ -57,10 +56,8 @@ def main_demo(args) -> int:
         ('u_total_variation', 'TV(u) [V]')),
         title='Table 1 (last two reference periods), dc_motor through the graph'))
     print()
-    paper = [(f'{ob} (paper, real motor)', dict(zip(('max_abs_error', 'mean_abs_error',
-                                                    'std_error'), v)))
-             for ob, v in PAPER_TABLE1.items()]
-    print(tables.render(paper, 'table', tables.TABLE1, title='Table 1 of the paper'))
+    print(tables.render(tables.paper_rows(), 'table', tables.TABLE1,
+                        title='Table 1 of the paper'))
     made = figures.standard_set(runs, out / 'figures', prefix=SCENARIO)
     print(f'\nfigures written to {(out / "figures").resolve()}:')
     for p in made:

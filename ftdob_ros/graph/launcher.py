@@ -156,3 +156,10 @@ class NodeProcess:
             except ProcessLookupError:
                 pass
         self.wait(5.0)
+
+
+def busy_processes(n: int, seconds: float) -> list:
+    """``n`` processes that each keep a core busy for at most ``seconds`` (a load)."""
+    code = (f'import time\nend = time.monotonic() + {float(seconds)}\n'
+            'while time.monotonic() < end:\n    pass\n')
+    return [subprocess.Popen([sys.executable, '-c', code]) for _ in range(n)]

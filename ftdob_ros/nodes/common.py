@@ -10,7 +10,6 @@ import json
 import math
 import signal
 import time
-from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -25,16 +24,16 @@ from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.exceptions import ParameterException
-from rclpy.parameter import Parameter
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
+from ftdob_ros.core.timebase import ns_to_stamp
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.nodes import qos
-
-if TYPE_CHECKING:
-    from rclpy.node import Node
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 LEVEL_NAMES = {OK: 'ok', WARN: 'warn', ERROR: 'error'}
@@ -90,8 +89,7 @@ class ParameterSet:
         P.BUILDERS[node_kind](self.values)
         self.on_applied = on_applied
         node.add_on_set_parameters_callback(self._validate)
-        if hasattr(node, 'add_post_set_parameters_callback'):
-            node.add_post_set_parameters_callback(self._applied)
+        node.add_post_set_parameters_callback(self._applied)
         self.refused = 0
 
     def __getitem__(self, name):
@@ -153,22 +151,17 @@ class Throttle:
             self.suppressed[key] = self.suppressed.get(key, 0) + 1
 
 
-REJECT_KINDS = (  # phrase in the reason -> the kind counted in diagnostics
-    ('non-finite', 'non-finite value'), ('empty name', 'empty arrays'),
-    ('no joint', 'wrong joint name'), ('entries for', 'mismatched arrays'),
-    ('in the future', 'stamp from the future'), ('from the future', 'stamp from the future'),
-    ('older than', 'out of order'),
-    ('points', 'malformed reference'), ('needs positions', 'malformed reference'),
-    ('effort is', 'non-finite value'),
-)
+# realtime: a message stamped further ahead of the node's clock is rejected
+FUTURE_NS = 500_000_000
 
-
-def reject_kind(reason: str) -> str:
-    """The kind of a rejection (a stable key for counts and throttling)."""
-    for phrase, kind in REJECT_KINDS:
-        if phrase in reason:
-            return kind
-    return 'invalid'
+# the kinds of rejected messages, counted per topic in /diagnostics
+NON_FINITE = 'non-finite value'
+EMPTY = 'empty arrays'
+WRONG_JOINT = 'wrong joint name'
+MISMATCHED = 'mismatched arrays'
+OUT_OF_ORDER = 'out of order'
+FUTURE = 'stamp from the future'
+MALFORMED = 'malformed message'
 
 
 class Rejections:
@@ -178,10 +171,10 @@ class Rejections:
         self.throttle = throttle
         self.counts = {}
 
-    def reject(self, topic: str, reason: str):
-        key = f'{topic}: {reject_kind(reason)}'
+    def reject(self, topic: str, kind: str, reason: str):
+        key = f'{topic}: {kind}'
         self.counts[key] = self.counts.get(key, 0) + 1
-        self.throttle.warn(key, f'rejected a message on {topic}: {reason}')
+        self.throttle.warn(key, f'rejected a message on {topic}: {kind}: {reason}')
 
     @property
     def total(self) -> int:
@@ -198,23 +191,33 @@ def stamp_ns(msg) -> int:
     return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
-def joint_index(msg, joint_name: str, *, fields=('position', 'velocity')):
-    """
-    Index of ``joint_name`` in a JointState, or (None, reason) if the message is unusable.
+def set_stamp(header, ns: int):
+    """Write integer nanoseconds into a header's stamp."""
+    header.stamp.sec, header.stamp.nanosec = ns_to_stamp(ns)
 
-    The named fields must have one entry per name.
+
+def read_joint(msg, joint_name: str, fields=('position', 'velocity')):
+    """
+    The named fields of one joint of a JointState, checked.
+
+    Returns (values, kind, reason): values a tuple of floats, or None with the rejection
+    kind and reason (no names, wrong joint, arrays not one entry per name, non-finite).
     """
     names = list(msg.name)
     if not names:
-        return None, 'empty name array'
+        return None, EMPTY, 'the name array is empty'
     if joint_name not in names:
-        return None, f'no joint {joint_name!r} (names: {", ".join(names)})'
+        return None, WRONG_JOINT, f'no joint {joint_name!r} (names: {", ".join(names)})'
     i = names.index(joint_name)
+    values = []
     for f in fields:
         arr = getattr(msg, f)
         if len(arr) != len(names):
-            return None, f'{f} has {len(arr)} entries for {len(names)} names'
-    return i, ''
+            return None, MISMATCHED, f'{f} has {len(arr)} entries for {len(names)} names'
+        values.append(float(arr[i]))
+    if not finite(*values):
+        return None, NON_FINITE, ', '.join(f'{f} {v}' for f, v in zip(fields, values))
+    return tuple(values), '', ''
 
 
 class StreamGuard:
@@ -223,14 +226,16 @@ class StreamGuard:
 
     ``check(stamp)`` returns (verdict, reason): 'new', 'duplicate' (the same stamp again: a
     lockstep re-send), 'reset' (the source restarted: the stamps went backwards after a
-    quiet spell longer than ``gap_ns``, or jumped forwards by more than ``gap_ns``), or
-    'reject' (older than the last stamp while the stream is live: out of order, typically a
-    second publisher; or from the future).
+    quiet spell longer than ``gap_ns``, or jumped forwards by more than ``gap_ns``), or one
+    of the rejection kinds in ``REJECT``: OUT_OF_ORDER (older than the last stamp while the
+    stream is live, typically a second publisher) or FUTURE.
 
     This rclpy's EventsExecutor delivers no MessageInfo (publisher sequence numbers), so a
     second publisher is recognised by the order of its stamps here and by the publisher
     count of the topic (:class:`PublisherWatch`).
     """
+
+    REJECT = (OUT_OF_ORDER, FUTURE)
 
     def __init__(self, gap_ns: int, *, future_ns: int | None = None):
         self.gap_ns = gap_ns
@@ -242,8 +247,7 @@ class StreamGuard:
         """Classify one message (``rx_ns``: its steady receive time, default now)."""
         rx = now_steady_ns() if rx_ns is None else rx_ns
         if self.future_ns is not None and now_ns is not None and stamp > now_ns + self.future_ns:
-            return 'reject', (f'stamp {stamp * 1e-9:.6f} s is in the future '
-                              f'(now {now_ns * 1e-9:.6f} s)')
+            return FUTURE, f'stamp {seconds(stamp):.6f} s, now {seconds(now_ns):.6f} s'
         if self.last_stamp is None:
             return self._accept('new', stamp, rx)
         quiet = rx - self.last_rx_ns > self.gap_ns
@@ -253,12 +257,11 @@ class StreamGuard:
             if quiet:
                 return self._accept('reset', stamp, rx,
                                     'time went backwards after a pause (source restarted)')
-            return 'reject', (f'stamp {stamp * 1e-9:.6f} s is older than the last '
-                              f'({self.last_stamp * 1e-9:.6f} s): out of order (a second '
-                              f'publisher?)')
+            return OUT_OF_ORDER, (f'stamp {seconds(stamp):.6f} s is older than the last '
+                                  f'({seconds(self.last_stamp):.6f} s): a second publisher?')
         if stamp - self.last_stamp > self.gap_ns:
             return self._accept('reset', stamp, rx,
-                                f'gap of {(stamp - self.last_stamp) * 1e-9:.3f} s in the stamps')
+                                f'gap of {seconds(stamp - self.last_stamp):.3f} s in the stamps')
         return self._accept('new', stamp, rx)
 
     def _accept(self, verdict, stamp, rx, why=''):
@@ -270,12 +273,12 @@ class StreamGuard:
 class PublisherWatch:
     """Warns (throttled) when an input topic has more than one publisher."""
 
-    def __init__(self, node: Node, topic_names, throttle: Throttle):
+    def __init__(self, node: Node, topic_names, throttle: Throttle, diag=None):
         self.node = node
         self.topics = list(topic_names)
         self.throttle = throttle
+        self.diag = diag
         self.publishers = {}
-        self.warnings = 0
         node.create_timer(0.5, self.check, clock=steady_clock())
 
     def check(self):
@@ -284,17 +287,14 @@ class PublisherWatch:
             names = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
             self.publishers[topic] = names
             if len(names) > 1:
-                self.warnings += 1
                 self.throttle.warn(f'publishers {topic}', (
                     f'{len(names)} publishers on {topic} ({", ".join(names)}): only one may '
                     f'publish; messages that break the stamp order are rejected'))
+                if self.diag is not None and self.diag.level == OK:
+                    self.diag.set_level(WARN, f'{len(names)} publishers on {topic}')
 
     def status(self) -> dict:
         return {f'publishers {t}': len(v) for t, v in self.publishers.items()}
-
-    @property
-    def multiple(self) -> bool:
-        return any(len(v) > 1 for v in self.publishers.values())
 
 
 class Diagnostics:
@@ -413,38 +413,110 @@ def quiet_interrupts():
     signal.signal(signal.SIGINT, lambda signum, frame: None)
 
 
-def spin_node(node_factory, args=None) -> int:
+def spin_node(node_class, args=None) -> int:
     """
     The Jazzy main() shape: init, spin until SIGINT/SIGTERM, destroy, try_shutdown.
 
     rclpy's own signal handlers turn both SIGINT and SIGTERM into a clean shutdown (exit
-    code 0). A configuration error (an invalid parameter in the params file) is reported in
-    one line with exit code 2.
+    code 0), unless the class sets ``own_signals``: then SIGINT/SIGTERM only stop the spin
+    and the node's ``drain(executor)`` runs before ``shutdown()`` (the recorder empties its
+    queues into the bag). A configuration error (an invalid parameter in the params file,
+    or one of the class's ``startup_errors``) is reported in one line with exit code 2; a
+    failing ``shutdown()`` gives exit code 1.
     """
-    quiet_interrupts()
-    rclpy.init(args=args)
+    stop = []
+    if getattr(node_class, 'own_signals', False):
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, frame: stop.append(signum))
+    else:
+        quiet_interrupts()
+        rclpy.init(args=args)
     node = None
+    code = 0
     try:
-        node = node_factory()
+        node = node_class()
         executor = make_executor()
         executor.add_node(node)
-        spin_forever(executor, log=node.get_logger())
+        spin_forever(executor, should_stop=lambda: bool(stop), log=node.get_logger())
+        node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) as err:
-        print(f'[ERROR] invalid configuration: {err}', flush=True)
-        return 2
+    except (ValueError, ParameterException) + tuple(getattr(node_class, 'startup_errors', ())) \
+            as err:
+        print(f'[ERROR] [{getattr(node_class, "kind", "node")}]: invalid configuration: {err}',
+              flush=True)
+        code = 2
     finally:
         if node is not None:
             try:
                 node.shutdown()
             except Exception as err:  # noqa: BLE001
-                print(f'[ERROR] during shutdown: {err}', flush=True)
+                print(f'[ERROR] [{node.get_name()}]: during shutdown: {err}', flush=True)
+                code = code or 1
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
-def param_overrides(values: dict):
-    """rclpy Parameter list from a flat dict (for nodes created in-process)."""
-    return [Parameter(k, value=v) for k, v in values.items()]
+class GraphNode(Node):
+    """
+    What every node of the graph has: its parameters (declared from the core specs and
+    validated by the core builder), throttled warnings, rejected-message counts, a watch on
+    the publishers of its inputs, and diagnostics at 1 Hz.
+
+    Subclasses set ``kind`` (node name and parameter set), ``inputs`` (topics whose
+    publishers are watched), and implement ``status()`` (their own diagnostic values) and
+    ``_on_params(names)`` (rebuild after an accepted parameter change).
+    """
+
+    kind = ''
+    inputs = ()
+    own_signals = False
+    startup_errors = ()
+
+    def __init__(self, **kwargs):
+        super().__init__(self.kind, **kwargs)
+        self.params = ParameterSet(self, self.kind, on_applied=self._on_params)
+        self.throttle = Throttle(self)
+        self.rejections = Rejections(self.throttle)
+        self.lockstep = self.params['lockstep']
+        self.joint = self.params['joint_name']
+        self.last_latency_ns = None
+        self.diag = Diagnostics(self, self._diagnostic_values)
+        self.watch = PublisherWatch(self, self.inputs, self.throttle, self.diag) \
+            if self.inputs else None
+
+    def _on_params(self, names):
+        """React to an accepted parameter change (names of the changed parameters)."""
+
+    def reject(self, topic: str, kind: str, reason: str):
+        """Count and warn about (throttled) a message that is not used."""
+        self.rejections.reject(topic, kind, reason)
+
+    def status(self) -> dict:
+        """The node's own diagnostic values."""
+        return {}
+
+    def _diagnostic_values(self) -> dict:
+        out = self.status()
+        out['rejected'] = self.rejections.total
+        out['parameters_refused'] = self.params.refused
+        out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
+        if self.watch is not None:
+            out.update(self.watch.status())
+        if self.last_latency_ns is not None:
+            out['last_latency_ms'] = f'{self.last_latency_ns * 1e-6:.3f}'
+        return out
+
+    def drain(self, executor):
+        """After the spin stopped, before shutdown (only with own_signals)."""
+
+    def shutdown(self):
+        """Report what was published (one log line)."""
+        self.diag.log_totals()
+
+    @classmethod
+    def main(cls, args=None):
+        """Console-script entry point: ``ros2 run ftdob_ros <kind>``."""
+        raise SystemExit(spin_node(cls, args))

@@ -16,44 +16,59 @@ The freshest reference is advanced to the state's stamp with its derivatives.
 from __future__ import annotations
 
 from geometry_msgs.msg import AccelStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
+from ftdob_ros.core.references import advance
+from ftdob_ros.core.timebase import seconds
+from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import common
 from ftdob_ros.nodes import qos
 
 KEEP = 64  # buffered samples per input (lockstep matching by stamp)
+RESET_GAP_NS = 500_000_000  # a longer gap between states: the source restarted
 
 
-class ControllerNode(Node):
+def _oldest(buf):
+    return next(iter(buf))
+
+
+def _freshest(buf, stamp):
+    """The newest key <= stamp of a dict filled in stamp order (None if there is none)."""
+    for s in reversed(buf):
+        if s <= stamp:
+            return s
+    return None
+
+
+class ControllerNode(common.GraphNode):
     """Backstepping controller node; see the module docstring."""
 
+    kind = 'controller'
+    inputs = (topics.JOINT_STATES, topics.REFERENCE, topics.DISTURBANCE_ESTIMATE)
+
     def __init__(self, **kwargs):
-        super().__init__('controller', **kwargs)
-        self.params = common.ParameterSet(self, 'controller', on_applied=self._on_params)
-        self.throttle = common.Throttle(self)
-        self.rejections = common.Rejections(self.throttle)
-        self.joint = self.params['joint_name']
-        self.lockstep = self.params['lockstep']
+        super().__init__(**kwargs)
         self.controller = P.build_controller(self.params.values)
         self.use_xhat = self.params['use_velocity_estimate']
-        self.states = {}      # stamp -> (y, header)
+        # inputs by stamp, each dict filled in stamp order (oldest first)
+        self.states = {}      # stamp -> (x1, x2)
         self.refs = {}        # stamp -> (r0, r1, r2)
-        self.estimates = {}   # stamp -> (d_hat, steady receipt ns)
+        self.estimates = {}   # stamp -> d_hat
         self.xhats = {}       # stamp -> (x1, x2)
         self.commands = {}    # stamp -> u already sent (lockstep re-sends)
-        self.guard = common.StreamGuard(int(0.5e9), future_ns=None if self.lockstep
-                                        else 500_000_000)
+        self.guard = common.StreamGuard(RESET_GAP_NS,
+                                        future_ns=None if self.lockstep
+                                        else common.FUTURE_NS)
         self._estimate_stale = False
         self._reference_lost = False
         self._pending = None       # realtime: state waiting for its estimate
         self._degraded = False     # realtime: observer late or gone, answer states at once
         self._hold = None
-        self.last_latency_ns = None
+        self._answering = False
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos.DATA_PUB)
         mirror = self.params['command_mirror_topic']
         self.pub_mirror = self.create_publisher(Float64MultiArray, mirror, qos.DATA_PUB) \
@@ -65,9 +80,6 @@ class ControllerNode(Node):
         self.create_subscription(AccelStamped, topics.DISTURBANCE_ESTIMATE, self._on_estimate,
                                  sub_qos)
         self.create_subscription(JointState, topics.STATE_ESTIMATE, self._on_xhat, sub_qos)
-        self.watch = common.PublisherWatch(self, [topics.JOINT_STATES, topics.REFERENCE,
-                                                  topics.DISTURBANCE_ESTIMATE], self.throttle)
-        self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, 'waiting for /joint_states')
         self.get_logger().info(f'backstepping {self.controller.gains()} on joint '
                                f'{self.joint!r}, {"lockstep" if self.lockstep else "realtime"}')
@@ -82,20 +94,20 @@ class ControllerNode(Node):
     @staticmethod
     def _trim(buf):
         while len(buf) > KEEP:
-            del buf[min(buf)]
+            del buf[_oldest(buf)]
 
     def _on_reference(self, msg: JointTrajectory):
         self.diag.count_in(topics.REFERENCE)
         if len(msg.points) != 1:
-            return self.rejections.reject(topics.REFERENCE,
-                                          f'{len(msg.points)} points (expected one)')
+            return self.reject(topics.REFERENCE, common.MALFORMED,
+                               f'{len(msg.points)} points (expected one)')
         p = msg.points[0]
         if len(p.positions) < 1 or len(p.velocities) < 1 or len(p.accelerations) < 1:
-            return self.rejections.reject(topics.REFERENCE, 'the point needs positions, '
-                                          'velocities and accelerations')
+            return self.reject(topics.REFERENCE, common.MALFORMED,
+                               'the point needs positions, velocities and accelerations')
         r = (float(p.positions[0]), float(p.velocities[0]), float(p.accelerations[0]))
         if not common.finite(*r):
-            return self.rejections.reject(topics.REFERENCE, f'non-finite reference {r}')
+            return self.reject(topics.REFERENCE, common.NON_FINITE, f'reference {r}')
         stamp = common.stamp_ns(msg)
         self.refs[stamp] = r
         self._trim(self.refs)
@@ -107,9 +119,9 @@ class ControllerNode(Node):
         self.diag.count_in(topics.DISTURBANCE_ESTIMATE)
         d = float(msg.accel.angular.z)
         if not common.finite(d):
-            return self.rejections.reject(topics.DISTURBANCE_ESTIMATE, f'non-finite d_hat {d}')
+            return self.reject(topics.DISTURBANCE_ESTIMATE, common.NON_FINITE, f'd_hat {d}')
         stamp = common.stamp_ns(msg)
-        self.estimates[stamp] = (d, common.now_steady_ns())
+        self.estimates[stamp] = d
         self._trim(self.estimates)
         if self.lockstep:
             self._try(stamp)
@@ -118,12 +130,9 @@ class ControllerNode(Node):
         return None
 
     def _on_xhat(self, msg: JointState):
-        i, why = common.joint_index(msg, self.joint)
-        if i is None:
-            return self.rejections.reject(topics.STATE_ESTIMATE, why)
-        x = (float(msg.position[i]), float(msg.velocity[i]))
-        if not common.finite(*x):
-            return self.rejections.reject(topics.STATE_ESTIMATE, f'non-finite state {x}')
+        x, kind, why = common.read_joint(msg, self.joint)
+        if x is None:
+            return self.reject(topics.STATE_ESTIMATE, kind, why)
         stamp = common.stamp_ns(msg)
         self.xhats[stamp] = x
         self._trim(self.xhats)
@@ -135,18 +144,14 @@ class ControllerNode(Node):
 
     def _on_state(self, msg: JointState):
         self.diag.count_in(topics.JOINT_STATES)
-        i, why = common.joint_index(msg, self.joint)
-        if i is None:
-            return self.rejections.reject(topics.JOINT_STATES, why)
-        y = (float(msg.position[i]), float(msg.velocity[i]))
-        if not common.finite(*y):
-            return self.rejections.reject(topics.JOINT_STATES,
-                                          f'non-finite value (position {y[0]}, velocity {y[1]})')
+        y, kind, why = common.read_joint(msg, self.joint)
+        if y is None:
+            return self.reject(topics.JOINT_STATES, kind, why)
         stamp = common.stamp_ns(msg)
         now = None if self.lockstep else self.get_clock().now().nanoseconds
         verdict, why = self.guard.check(stamp, now_ns=now)
-        if verdict == 'reject':
-            return self.rejections.reject(topics.JOINT_STATES, why)
+        if verdict in common.StreamGuard.REJECT:
+            return self.reject(topics.JOINT_STATES, verdict, why)
         if verdict == 'reset':
             self.throttle.warn('reset', f'{why}: dropping buffered inputs')
             for buf in (self.states, self.refs, self.estimates, self.xhats, self.commands):
@@ -172,10 +177,10 @@ class ControllerNode(Node):
             return
         y = self.states[stamp]
         x = self.xhats[stamp] if self.use_xhat else y
-        self._command(stamp, x, self.refs[stamp], self.estimates[stamp][0])
+        self._command(stamp, x, self.refs[stamp], self.estimates[stamp])
         for buf in (self.states, self.refs, self.estimates, self.xhats):
-            for old in [s for s in buf if s < stamp]:
-                del buf[old]
+            while buf and _oldest(buf) < stamp:
+                del buf[_oldest(buf)]
 
     # --- realtime -----------------------------------------------------------------------
     # The command for state k waits for the estimate (and state estimate) of k, which the
@@ -187,8 +192,7 @@ class ControllerNode(Node):
 
     def _realtime_state(self, stamp, y):
         if self._pending is not None and self._pending != stamp:
-            if not self._degraded:
-                self._degraded = True
+            self._degraded = True
             self._pending = None
         if self._degraded or self._complete(stamp):
             self._compute_realtime(stamp, y)
@@ -196,26 +200,19 @@ class ControllerNode(Node):
             self._pending = stamp
 
     def _realtime_input(self, stamp):
-        if self._degraded and stamp == self._newest_state():
+        if self._degraded and self.states and stamp == next(reversed(self.states)):
             self._degraded = False
         if self._pending == stamp and self._complete(stamp):
             self._pending = None
             self._compute_realtime(stamp, self.states[stamp])
 
-    def _newest_state(self):
-        return max(self.states) if self.states else None
-
-    def _freshest(self, buf, stamp):
-        older = [s for s in buf if s <= stamp]
-        return max(older) if older else None
-
     def _compute_realtime(self, stamp, y):
         # estimate: the freshest one, unless it is too old (then d_hat = 0)
-        timeout = int(self.params['estimate_timeout_s'] * 1e9)
-        s_est = self._freshest(self.estimates, stamp)
+        timeout = to_ns(self.params['estimate_timeout_s'])
+        s_est = _freshest(self.estimates, stamp)
         d_hat = 0.0
         if s_est is not None and stamp - s_est <= timeout:
-            d_hat = self.estimates[s_est][0]
+            d_hat = self.estimates[s_est]
             if self._estimate_stale:
                 self._estimate_stale = False
                 self.get_logger().info('disturbance estimates are back')
@@ -228,12 +225,9 @@ class ControllerNode(Node):
                                            f'{self.params["estimate_timeout_s"]:g} s: '
                                            f'controlling with d_hat = 0')
         # reference: the freshest, advanced to the state's stamp by its derivatives
-        s_ref = self._freshest(self.refs, stamp)
-        ref_timeout = int(self.params['reference_timeout_s'] * 1e9)
-        if s_ref is not None and stamp - s_ref <= ref_timeout:
-            r0, r1, r2 = self.refs[s_ref]
-            h = (stamp - s_ref) * 1e-9
-            ref = (r0 + r1 * h + 0.5 * r2 * h * h, r1 + r2 * h, r2)
+        s_ref = _freshest(self.refs, stamp)
+        if s_ref is not None and stamp - s_ref <= to_ns(self.params['reference_timeout_s']):
+            ref = advance(self.refs[s_ref], seconds(stamp - s_ref))
             self._hold = None
             if self._reference_lost:
                 self._reference_lost = False
@@ -250,7 +244,7 @@ class ControllerNode(Node):
                                             f'holding the position {self._hold:.4f} rad')
         x = y
         if self.use_xhat:
-            s_x = self._freshest(self.xhats, stamp)
+            s_x = _freshest(self.xhats, stamp)
             if s_x is not None and stamp - s_x <= timeout:
                 x = (y[0], self.xhats[s_x][1])
         self._command(stamp, x, ref, d_hat)
@@ -270,12 +264,13 @@ class ControllerNode(Node):
         self._send(stamp, u)
         if not self.lockstep:
             self.last_latency_ns = self.get_clock().now().nanoseconds - stamp
-        if self.diag.message == 'waiting for /joint_states':
+        if not self._answering:
+            self._answering = True
             self.diag.set_level(common.OK, 'running')
 
     def _send(self, stamp, u):
         msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        common.set_stamp(msg.header, stamp)
         msg.name = [self.joint]
         msg.effort = [u]
         self.pub_cmd.publish(msg)
@@ -284,26 +279,13 @@ class ControllerNode(Node):
             self.diag.count_out(self.params['command_mirror_topic'])
         self.diag.count_out(topics.JOINT_COMMANDS)
 
-    def _status(self):
-        out = {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
-               'waiting_for_observer': not self._degraded,
-               'estimate_stale': self._estimate_stale, 'reference_lost': self._reference_lost,
-               'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
-        out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
-        out.update(self.watch.status())
-        if self.last_latency_ns is not None:
-            out['last_latency_ms'] = f'{self.last_latency_ns * 1e-6:.3f}'
-        return out
-
-    def shutdown(self):
-        """Report what was published."""
-        self.diag.log_totals()
+    def status(self):
+        return {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
+                'waiting_for_observer': not self._degraded,
+                'estimate_stale': self._estimate_stale, 'reference_lost': self._reference_lost}
 
 
-def main(args=None):
-    """Console-script entry point: ``ros2 run ftdob_ros controller``."""
-    raise SystemExit(common.spin_node(ControllerNode, args))
-
+main = ControllerNode.main
 
 if __name__ == '__main__':
     main()

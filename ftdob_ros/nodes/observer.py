@@ -15,43 +15,39 @@ estimate (bumpless). A time jump (stamps going backwards, or a gap longer than
 from __future__ import annotations
 
 from geometry_msgs.msg import AccelStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
+from ftdob_ros.core.simulator import observe
 from ftdob_ros.core.simulator import state_estimate
 from ftdob_ros.core.timebase import seconds
+from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import common
 from ftdob_ros.nodes import qos
 
 
-class ObserverNode(Node):
+class ObserverNode(common.GraphNode):
     """Disturbance observer node; see the module docstring."""
 
+    kind = 'observer'
+    inputs = (topics.JOINT_STATES,)
+
     def __init__(self, **kwargs):
-        super().__init__('observer', **kwargs)
-        self.params = common.ParameterSet(self, 'observer', on_applied=self._on_params)
-        self.throttle = common.Throttle(self)
-        self.rejections = common.Rejections(self.throttle)
-        self.joint = self.params['joint_name']
-        self.lockstep = self.params['lockstep']
+        super().__init__(**kwargs)
         self.observer = P.build_observer(self.params.values)
-        self.guard = common.StreamGuard(int(self.params['reset_gap_s'] * 1e9),
-                                        future_ns=None if self.lockstep else 500_000_000)
+        self.guard = common.StreamGuard(to_ns(self.params['reset_gap_s']),
+                                        future_ns=None if self.lockstep else common.FUTURE_NS)
         self._last = None   # (stamp, y) of the last accepted state
         self._last_out = None
         self.resets = 0
         self.switches = 0
-        self.last_latency_ns = None   # realtime: state stamp -> estimate published
         self.pub_est = self.create_publisher(AccelStamped, topics.DISTURBANCE_ESTIMATE,
                                              qos.DATA_PUB)
         self.pub_xhat = self.create_publisher(JointState, topics.STATE_ESTIMATE, qos.DATA_PUB)
         # lockstep takes every sample; realtime never works through a stale backlog
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state,
                                  qos.DATA_SUB if self.lockstep else qos.RECENT)
-        self.watch = common.PublisherWatch(self, [topics.JOINT_STATES], self.throttle)
-        self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, f'{self.observer.kind}: waiting for /joint_states')
         self.get_logger().info(f'observer {self.observer!r} on joint {self.joint!r}')
 
@@ -62,7 +58,7 @@ class ObserverNode(Node):
             new.reset(self._last[1], self.observer.estimate)
         old = self.observer.kind
         self.observer = new
-        self.guard.gap_ns = int(self.params['reset_gap_s'] * 1e9)
+        self.guard.gap_ns = to_ns(self.params['reset_gap_s'])
         self.switches += 1
         self.get_logger().info(f'observer now {new!r} (was {old}; changed: '
                                f'{", ".join(names)})')
@@ -70,62 +66,48 @@ class ObserverNode(Node):
 
     def _on_state(self, msg: JointState):
         self.diag.count_in(topics.JOINT_STATES)
-        i, why = common.joint_index(msg, self.joint, fields=('position', 'velocity', 'effort'))
-        if i is None:
-            return self.rejections.reject(topics.JOINT_STATES, why)
-        y = (float(msg.position[i]), float(msg.velocity[i]))
-        u = float(msg.effort[i])
-        if not common.finite(*y, u):
-            return self.rejections.reject(topics.JOINT_STATES,
-                                          f'non-finite value (position {y[0]}, velocity '
-                                          f'{y[1]}, effort {u})')
+        values, kind, why = common.read_joint(msg, self.joint, ('position', 'velocity', 'effort'))
+        if values is None:
+            return self.reject(topics.JOINT_STATES, kind, why)
+        y, u = values[:2], values[2]
         stamp = common.stamp_ns(msg)
         now = None if self.lockstep else self.get_clock().now().nanoseconds
         verdict, why = self.guard.check(stamp, now_ns=now)
-        if verdict == 'reject':
-            return self.rejections.reject(topics.JOINT_STATES, why)
+        if verdict in common.StreamGuard.REJECT:
+            return self.reject(topics.JOINT_STATES, verdict, why)
         if verdict == 'duplicate':
             if self._last_out is not None:
-                self._publish(msg.header, *self._last_out)  # lockstep re-send: same answer
+                self._publish(stamp, *self._last_out)  # lockstep re-send: the same answer
             return None
         if verdict == 'reset':
             self.resets += 1
             self.throttle.warn('reset', f'{why}: observer restarted')
-            self.observer.reset()
             self._last = None
-        try:
-            if self._last is None:
-                # first sample (start, restart, time jump): start from the measurement with
-                # d_hat = 0, exactly as the offline simulator does at k = 0
-                self.observer.reset(y, 0.0)
-                d_hat = self.observer.estimate
-            else:
-                d_hat = self.observer.update(y, u, seconds(stamp - self._last[0]))
-        except ValueError as err:
-            return self.rejections.reject(topics.JOINT_STATES, str(err))
+        dt = None if self._last is None else seconds(stamp - self._last[0])
+        d_hat = observe(self.observer, y, u, dt)  # the simulator's step 4
         x_hat = state_estimate(y, self.observer)
-        if not common.finite(d_hat, *x_hat):
+        if not common.finite(d_hat, *x_hat):  # cannot happen for finite input; never publish it
             self.get_logger().error(f'non-finite estimate {d_hat}: observer restarted')
-            self.observer.reset()
             self._last = None
             return None
+        first = self._last_out is None
         self._last = (stamp, y)
         self._last_out = (d_hat, x_hat)
         if now is not None:
-            self.last_latency_ns = self.get_clock().now().nanoseconds - stamp
-        self._publish(msg.header, d_hat, x_hat)
-        if self.diag.level != common.OK or self.diag.message.endswith('/joint_states'):
+            self.last_latency_ns = now - stamp
+        self._publish(stamp, d_hat, x_hat)
+        if first:
             self.diag.set_level(common.OK, f'{self.observer.kind}: running')
         return None
 
-    def _publish(self, header, d_hat, x_hat):
+    def _publish(self, stamp, d_hat, x_hat):
         est = AccelStamped()
-        est.header.stamp = header.stamp
+        common.set_stamp(est.header, stamp)
         est.header.frame_id = self.joint
         est.accel.angular.z = float(d_hat)
         self.pub_est.publish(est)
         xs = JointState()
-        xs.header.stamp = header.stamp
+        common.set_stamp(xs.header, stamp)
         xs.name = [self.joint]
         xs.position = [float(x_hat[0])]
         xs.velocity = [float(x_hat[1])]
@@ -133,30 +115,16 @@ class ObserverNode(Node):
         self.diag.count_out(topics.DISTURBANCE_ESTIMATE)
         self.diag.count_out(topics.STATE_ESTIMATE)
 
-    def _status(self):
+    def status(self):
         out = {'observer_type': self.observer.kind, 'estimate': self.observer.estimate,
-               'resets': self.resets, 'switches': self.switches,
-               'rejected': self.rejections.total, 'parameters_refused': self.params.refused}
+               'resets': self.resets, 'switches': self.switches}
         out.update({f'gain {k}': v for k, v in self.observer.gains().items()})
-        out.update(self.watch.status())
-        if self.watch.multiple and self.diag.level == common.OK:
-            self.diag.level, self.diag.message = common.WARN, 'more than one publisher on an input'
-        out.update({f'rejected {k}': v for k, v in self.rejections.counts.items()})
         if self._last is not None:
-            out['last_stamp_s'] = f'{self._last[0] * 1e-9:.6f}'
-        if self.last_latency_ns is not None:
-            out['last_latency_ms'] = f'{self.last_latency_ns * 1e-6:.3f}'
+            out['last_stamp_s'] = f'{seconds(self._last[0]):.6f}'
         return out
 
-    def shutdown(self):
-        """Report what was published."""
-        self.diag.log_totals()
 
-
-def main(args=None):
-    """Console-script entry point: ``ros2 run ftdob_ros observer``."""
-    raise SystemExit(common.spin_node(ObserverNode, args))
-
+main = ObserverNode.main
 
 if __name__ == '__main__':
     main()

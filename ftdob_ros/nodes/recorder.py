@@ -19,18 +19,14 @@ from __future__ import annotations
 import datetime
 import importlib
 import json
-import signal
 import time
 
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.msg import ParameterType
-import rclpy
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import BagError
@@ -99,13 +95,20 @@ def _param_value(v):
     return list(value) if attr.endswith('array_value') else value
 
 
-class RecorderNode(Node):
-    """Bag recorder node; see the module docstring."""
+class RecorderNode(common.GraphNode):
+    """
+    Bag recorder node; see the module docstring.
+
+    SIGINT and SIGTERM are handled by the node's main (``own_signals``), not by rclpy, so
+    that the messages already received are drained into the bag before it is closed.
+    """
+
+    kind = 'recorder'
+    own_signals = True
+    startup_errors = (OSError, BagError)
 
     def __init__(self, **kwargs):
-        super().__init__('recorder', **kwargs)
-        self.params = common.ParameterSet(self, 'recorder')
-        self.throttle = common.Throttle(self)
+        super().__init__(**kwargs)
         out = self.params['output'] or \
             f'bag_{datetime.datetime.now().strftime("%Y%m%d_%H%M%S")}'
         custom = {}
@@ -138,7 +141,6 @@ class RecorderNode(Node):
         self.create_timer(0.05, self._discover, clock=common.steady_clock())
         self.create_timer(self.params['flush_period_s'], self.writer.flush,
                           clock=common.steady_clock())
-        self.diag = common.Diagnostics(self, self._status)
         self.diag.set_level(common.OK, f'recording to {self.writer.path}')
         self._discover()
         self.get_logger().info(f'recording {", ".join(self.pending)} to {self.writer.path} '
@@ -164,8 +166,6 @@ class RecorderNode(Node):
             self.get_logger().info(f'recording {topic} ({msgtype}) from {len(infos)} '
                                    f'publisher(s)')
             self.diag.publish()  # bringup waits for the recorder to be subscribed
-        if not self.pending and self.diag.message.startswith('waiting'):
-            self.diag.set_level(common.OK, f'recording to {self.writer.path}')
 
     def _on_message(self, topic, raw):
         self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
@@ -193,11 +193,22 @@ class RecorderNode(Node):
             if period:
                 self.writer.set_custom(topics.META_PERIOD, repr(period))
 
-    def _status(self):
+    def status(self):
         out = {'bag': str(self.writer.path), 'messages': self.received,
                'waiting_for': ', '.join(self.pending) or '-'}
         out.update({f'count {t}': n for t, n in self.writer.counts.items()})
         return out
+
+    def drain(self, executor):
+        """
+        Take what has arrived before closing: until nothing comes for 0.15 s, for 2 s at most
+        (a graph that keeps publishing must not keep the recorder from closing).
+        """
+        last, t_end = -1, time.monotonic() + 2.0
+        while self.received != last and time.monotonic() < t_end:
+            last = self.received
+            for _ in range(3):
+                executor.spin_once(timeout_sec=0.05)
 
     def shutdown(self):
         """Store the parameters seen and close the bag (writes metadata.yaml)."""
@@ -214,47 +225,7 @@ class RecorderNode(Node):
         print(f'[INFO] [recorder]: closed {self.writer.path} ({counts})', flush=True)
 
 
-def main(args=None):
-    """
-    Console-script entry point: ``ros2 run ftdob_ros recorder``.
-
-    SIGINT and SIGTERM are handled here (not by rclpy) so that the messages already
-    received are drained into the bag before it is closed.
-    """
-    stop = []
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
-    signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
-    node = None
-    code = 0
-    try:
-        node = RecorderNode()
-        executor = common.make_executor()
-        executor.add_node(node)
-        common.spin_forever(executor, should_stop=lambda: bool(stop), log=node.get_logger())
-        # drain what has arrived: until nothing comes for 0.15 s, for 2 s at most (a graph
-        # that keeps publishing must not keep the recorder from closing)
-        last, t_end = -1, time.monotonic() + 2.0
-        while node.received != last and time.monotonic() < t_end:
-            last = node.received
-            for _ in range(3):
-                executor.spin_once(timeout_sec=0.05)
-    except (ValueError, OSError, BagError) as err:
-        print(f'[ERROR] [recorder]: {err}', flush=True)
-        code = 2
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if node is not None:
-            try:
-                node.shutdown()
-            except Exception as err:  # noqa: BLE001
-                print(f'[ERROR] [recorder]: closing the bag failed: {err}', flush=True)
-                code = 1
-            node.destroy_node()
-        rclpy.try_shutdown()
-    raise SystemExit(code)
-
+main = RecorderNode.main
 
 if __name__ == '__main__':
     main()

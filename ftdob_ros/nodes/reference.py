@@ -11,31 +11,27 @@ from __future__ import annotations
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
-from ftdob_ros.core.timebase import ns_to_stamp
+from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.nodes import common
 from ftdob_ros.nodes import qos
 
 
-class ReferenceNode(Node):
+class ReferenceNode(common.GraphNode):
     """Reference generator node; see the module docstring."""
 
+    kind = 'reference'
+
     def __init__(self, **kwargs):
-        super().__init__('reference', **kwargs)
-        self.params = common.ParameterSet(self, 'reference', on_applied=self._on_params)
-        self.throttle = common.Throttle(self)
-        self.joint = self.params['joint_name']
-        self.lockstep = self.params['lockstep']
+        super().__init__(**kwargs)
         self.reference = P.build_reference(self.params.values)
         self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
-        self.diag = common.Diagnostics(self, self._status)
         self.t0 = None
         self.last_clock = None
         self._last_move_ns = 0
@@ -81,12 +77,8 @@ class ReferenceNode(Node):
         self._publish(t_ns, t_ns)
 
     def _on_clock(self, msg: ClockMsg):
-        self.diag.count_in(topics.CLOCK)
-        t_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if self.last_clock is not None and t_ns < self.last_clock:
-            self.throttle.warn('clock', 'the clock went backwards (plant restarted?)')
-        self.last_clock = t_ns
-        self._publish(t_ns, t_ns)
+        # every /clock message is a tick (a re-sent one too: the graph waits for it)
+        self._tick_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec), resend=True)
 
     def _tick(self):
         stamp = self.get_clock().now().nanoseconds
@@ -97,24 +89,18 @@ class ReferenceNode(Node):
     def _publish(self, stamp_ns, t_ns):
         r = self.reference.evaluate(seconds(t_ns), 2)
         msg = JointTrajectory()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp(stamp_ns)
+        common.set_stamp(msg.header, stamp_ns)
         msg.joint_names = [self.joint]
         msg.points = [JointTrajectoryPoint(positions=[r[0]], velocities=[r[1]],
                                            accelerations=[r[2]])]
         self.pub.publish(msg)
         self.diag.count_out(topics.REFERENCE)
 
-    def _status(self):
+    def status(self):
         return {'reference': self.reference.params()}
 
-    def shutdown(self):
-        """Report what was published."""
-        self.diag.log_totals()
 
-
-def main(args=None):
-    """Console-script entry point: ``ros2 run ftdob_ros reference``."""
-    raise SystemExit(common.spin_node(ReferenceNode, args))
+main = ReferenceNode.main
 
 
 if __name__ == '__main__':
