@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.core.scenarios import get_scenario
 from ftdob_ros.graph import config
+from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.graph.bringup import bringup
+from ftdob_ros.graph.bringup import graph_params
+from ftdob_ros.graph.bringup import node_names
+from ftdob_ros.graph.bringup import STOP_ORDER
 
 
 def run_graph(tmp_path, domain_id, *, scenario='dc_motor', observer='ftdob', duration=1.0,
@@ -31,7 +37,7 @@ def sim_series(scenario, observer, duration):
 
 
 def assert_same_trajectories(run, sim):
-    """Graph run (RunSeries of a bag) equals ftdob sim, sample by sample."""
+    """Graph run (RunSeries of a bag) equals ftdob sim to the last bit, sample by sample."""
     assert run.t_ns.tolist() == sim.t_ns.tolist()
     pairs = {'position': (run.position, sim.y[:, 0]), 'velocity': (run.velocity, sim.y[:, 1]),
              'u': (run.u, sim.u_cmd), 'd': (run.d, sim.d), 'd_hat': (run.d_hat, sim.d_hat),
@@ -39,55 +45,74 @@ def assert_same_trajectories(run, sim):
     for name, (a, b) in pairs.items():
         assert a is not None, f'{name} missing from the bag'
         if not np.array_equal(a, b):
-            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12, err_msg=name)
+            bad = np.flatnonzero(a != b)
+            raise AssertionError(f'{name} differs at {bad.size} samples, first k = {bad[0]}: '
+                                 f'{a[bad[0]]!r} (graph) != {b[bad[0]]!r} (sim)')
 
 
 class Graph:
-    """The node processes of one test, started and stopped one by one."""
+    """
+    The node processes of one test, started, killed and stopped one by one, sharing one
+    params file (the same parameters bringup gives them; with a recorder if ``record``).
+    """
 
     def __init__(self, tmp_path, domain_id, params, *, record=True, storage='mcap'):
-        import json
-
-        from ftdob_ros import topics
-        from ftdob_ros.graph import launcher
-
-        self.launcher = launcher
-        self.params = {k: dict(v) for k, v in params.items()}
-        lockstep = bool(self.params['plant'].get('lockstep'))
         self.bag = tmp_path / 'bag'
+        self.params = graph_params(params, record=self.bag if record else None,
+                                   storage=storage)
         if record:
-            self.params['recorder'] = {'output': str(self.bag), 'storage': storage,
-                                       'lockstep': lockstep, 'flush_period_s': 0.2,
-                                       'run_config': json.dumps({'parameters': self.params})}
+            self.params['recorder']['flush_period_s'] = 0.2
         self.path = tmp_path / 'params.yaml'
         self.path.write_text(config.dump_params(self.params))
         self.env = launcher.graph_env(domain_id)
         self.lines = []
         self.procs = {}
-        self.names = [n for n in topics.NODES if n in self.params]
+        self.down = set()   # nodes this test has killed and not restarted yet
 
     def start(self, name):
-        self.procs[name] = self.launcher.NodeProcess(
+        self.down.discard(name)
+        self.procs[name] = launcher.NodeProcess(
             name, ['--ros-args', '--params-file', str(self.path)], self.env,
-            relay=lambda line, n=name: self.lines.append(line))
+            relay=self.lines.append)
         return self.procs[name]
 
     def start_all(self):
-        for name in self.names:
+        for name in node_names('recorder' in self.params):
             self.start(name)
 
     def kill(self, name):
+        self.down.add(name)
         self.procs[name].kill()
+
+    def run_for(self, seconds, check=None):
+        """Let the graph run while every node not killed on purpose stays alive."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            for name, p in self.procs.items():
+                assert p.running or name in self.down, f'{name} died:\n' + \
+                    '\n'.join(self.log(name)[-10:])
+            if check is not None and check():
+                return True
+            time.sleep(0.05)
+        return False
+
+    def outage(self, name, seconds):
+        """Kill ``name``, wait, start it again; returns the wall times [ns] of both."""
+        t_kill = time.time_ns()
+        self.kill(name)
+        self.run_for(seconds)
+        t_back = time.time_ns()
+        self.start(name)
+        return t_kill, t_back
 
     def log(self, name):
         return [ln for ln in self.lines if ln.startswith(f'[{name}]')]
 
     def stop_all(self):
+        """SIGINT every node (recorder last); their exit codes (None: killed after 20 s)."""
         codes = {}
-        for name in ('plant', 'controller', 'observer', 'reference', 'recorder'):
-            p = self.procs.get(name)
-            if p is None:
-                continue
+        for name in [n for n in STOP_ORDER if n in self.procs]:
+            p = self.procs[name]
             if p.running:
                 p.interrupt()
                 code = p.wait(20.0)

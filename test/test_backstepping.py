@@ -111,7 +111,7 @@ def test_invalid_controller_arguments(make, name):
 
 def test_command_refuses_bad_input():
     c = Backstepping(models.mechanical_nominal(), (1.0, 1.0))
-    with pytest.raises(ValueError, match='x'):
+    with pytest.raises(ValueError, match=r'^x\['):
         c.command((float('nan'), 0.0), (0.0, 0.0, 0.0), 0.0)
     with pytest.raises(ValueError, match='d_hat'):
         c.command((0.0, 0.0), (0.0, 0.0, 0.0), float('inf'))

@@ -118,7 +118,7 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     assert int(status['observer']['publishers /joint_states']) == 2
     assert any('2 publishers on /joint_states' in ln for ln in g.log('observer'))
     controller = ' '.join(status['controller'])
-    assert 'non-finite value' in controller and 'malformed reference' in controller
+    assert 'non-finite value' in controller and 'malformed message' in controller
     assert 'rejected /joint_commands: non-finite value' in status['plant']
     msgs = read_messages(g.bag)
     u = np.array([m.effort[0] for m in msgs['/joint_commands'] if m.header.frame_id != MARK])

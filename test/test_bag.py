@@ -25,7 +25,7 @@ from ruamel.yaml import YAML
 
 from ftdob_ros import topics as T
 from ftdob_ros.bag.reader import BagError
-from ftdob_ros.bag.reader import estimate_period
+from ftdob_ros.core.metrics import estimate_period
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.bag.writer import BagWriter
 

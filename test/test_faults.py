@@ -2,6 +2,7 @@
 Faults with real processes in realtime: nodes killed and restarted, a stalled lockstep.
 """
 
+
 import time
 
 import numpy as np
@@ -26,16 +27,6 @@ def realtime_params(**sets):
                            duration=0.0, sets=extra)
 
 
-def wait_s(graph, seconds):
-    """Let the graph run for ``seconds`` while checking every process is alive."""
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        for name, p in graph.procs.items():
-            assert p.running or name in graph.expected_dead, f'{name} died:\n' + \
-                '\n'.join(graph.log(name)[-10:])
-        time.sleep(0.05)
-
-
 def windows(run, t0_ns, t1_ns):
     return (run.t_ns >= t0_ns) & (run.t_ns < t1_ns)
 
@@ -45,36 +36,45 @@ def graph(tmp_path, domain_id):
     graphs = []
 
     def make(params, **kw):
-        g = Graph(tmp_path, domain_id, params, **kw)
-        g.expected_dead = set()
-        graphs.append(g)
-        return g
+        graphs.append(Graph(tmp_path, domain_id, params, **kw))
+        return graphs[-1]
 
     yield make
     for g in graphs:
         g.stop_all()
 
 
+def _storage_size(g):
+    files = list(g.bag.glob('*.mcap'))
+    return files[0].stat().st_size if files else 0
+
+
+def stop_cleanly(g):
+    codes = g.stop_all()
+    assert all(c == 0 for c in codes.values()), codes
+
+
 def test_observer_killed_and_restarted(graph):
     g = graph(realtime_params())
     g.start_all()
-    wait_s(g, 6.0)                       # the loop settles after the start transient
-    t_kill = time.time_ns()
-    g.expected_dead.add('observer')
-    g.kill('observer')
-    wait_s(g, 2.0)
-    t_back = time.time_ns()
-    g.start('observer')
-    g.expected_dead.discard('observer')
-    wait_s(g, 6.0)
-    codes = g.stop_all()
-    assert all(c == 0 for n, c in codes.items() if n != 'observer'), codes
+    g.run_for(6.0)                       # the loop settles after the start transient
+    t_kill, t_back = g.outage('observer', 2.0)
+    # DDS discovery of the restarted observer can take seconds on a loaded host: the
+    # recovery is measured from when the controller has its estimates again
+
+    def backs():
+        return sum('disturbance estimates are back' in ln for ln in g.log('controller'))
+    seen = backs()  # (the start of the run may have said it already)
+    assert g.run_for(30.0, check=lambda: backs() > seen)
+    t_found = time.time_ns()
+    g.run_for(6.0)
+    stop_cleanly(g)
     run = read_run(g.bag)
     e, u = np.abs(run.e), run.u
     assert np.isfinite(e).all() and np.isfinite(u).all()
     before = windows(run, t_kill - 2_000_000_000, t_kill)
     outage = windows(run, t_kill + 200_000_000, t_back)
-    after = windows(run, t_back + 3_000_000_000, t_back + 6_000_000_000)
+    after = windows(run, t_found + 3_000_000_000, t_found + 6_000_000_000)
     # the controller kept controlling without the observer: commands all through the outage
     commands = {header_stamp(m) for m in read_messages(g.bag)['/joint_commands']}
     out_stamps = run.t_ns[outage]
@@ -87,22 +87,15 @@ def test_observer_killed_and_restarted(graph):
     # estimates again after the restart, and the error back to its earlier level
     assert np.isfinite(run.d_hat[after]).all()
     assert e[after].max() < 1.5 * e[before].max() + 0.5, (e[before].max(), e[after].max())
-    assert any('disturbance estimates are back' in ln for ln in g.log('controller'))
 
 
 def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     g = graph(realtime_params(**{'plant.command_timeout_s': 0.05}))
     g.start_all()
-    wait_s(g, 4.0)
-    t_kill = time.time_ns()
-    g.expected_dead.add('controller')
-    g.kill('controller')
-    wait_s(g, 1.5)
-    t_back = time.time_ns()
-    g.start('controller')
-    g.expected_dead.discard('controller')
-    wait_s(g, 4.0)
-    g.stop_all()
+    g.run_for(4.0)
+    t_kill, t_back = g.outage('controller', 1.5)
+    g.run_for(4.0)
+    stop_cleanly(g)
     # JointState.effort of sample k is the input the plant applied over the interval before
     eff = {header_stamp(m): m.effort[0] for m in read_messages(g.bag)['/joint_states']}
     stamps = np.array(sorted(eff))
@@ -117,15 +110,10 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
 def test_plant_restart_resets_observer_and_controller(graph):
     g = graph(realtime_params())
     g.start_all()
-    wait_s(g, 3.0)
-    g.expected_dead.add('plant')
-    g.kill('plant')
-    wait_s(g, 1.5)                      # longer than reset_gap_s = 0.5
-    g.start('plant')
-    g.expected_dead.discard('plant')
-    wait_s(g, 4.0)
-    codes = g.stop_all()
-    assert codes['observer'] == 0 and codes['controller'] == 0
+    g.run_for(3.0)
+    g.outage('plant', 1.5)               # longer than reset_gap_s = 0.5
+    g.run_for(4.0)
+    stop_cleanly(g)
     assert any('observer restarted' in ln for ln in g.log('observer'))
     assert any('dropping buffered inputs' in ln for ln in g.log('controller'))
     run = read_run(g.bag)
@@ -134,20 +122,23 @@ def test_plant_restart_resets_observer_and_controller(graph):
 
 def test_lockstep_holds_when_a_node_stops_answering(graph):
     params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=0.0,
-                             sets=['plant.lockstep_timeout_s=0.5', 'plant.start_subscribers=3'])
+                             sets=['plant.lockstep_timeout_s=0.5'])
     g = graph(params)
     g.start_all()
-    wait_s(g, 3.0)
-    g.expected_dead.add('controller')
+    g.run_for(3.0)
     g.kill('controller')
-    wait_s(g, 2.0)
-    held = [ln for ln in g.log('plant') if 'no command for sample' in ln]
-    assert held, g.log('plant')[-5:]
+    assert g.run_for(10.0, check=lambda: any('no command for sample' in ln
+                                             for ln in g.log('plant'))), g.log('plant')[-5:]
+    held = [ln for ln in g.log('plant') if 'no command for sample' in ln][0]
+    k_held = int(held.split('no command for sample ')[1].split()[0])
+    size_held = _storage_size(g)
     g.start('controller')
-    g.expected_dead.discard('controller')
-    wait_s(g, 2.0)
-    g.stop_all()
+    # DDS discovery of the new controller can take seconds on a loaded host
+    assert g.run_for(30.0, check=lambda: _storage_size(g) > size_held + 300 * 300), \
+        'the run did not go on after the controller came back'
+    stop_cleanly(g)
     stamps = sorted({header_stamp(m) for m in read_messages(g.bag)['/joint_states']})
-    # every sample is there once: nothing was skipped while the plant held
+    # every sample is there once: nothing was skipped while the plant held ...
     assert stamps == list(range(0, stamps[-1] + 1, 1_000_000))
-    assert len(stamps) > 1000
+    # ... and the restarted controller took the run on past the sample it held at
+    assert k_held > 100 and len(stamps) > k_held + 100, (k_held, len(stamps))

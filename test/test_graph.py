@@ -14,7 +14,7 @@ pytestmark = pytest.mark.graph
 
 @pytest.mark.parametrize('observer', ['ftdob', 'ftdob_sign', 'ldob', 'eso', 'none'])
 def test_lockstep_graph_equals_ftdob_sim(tmp_path, domain_id, observer):
-    result, run = run_graph(tmp_path, domain_id, observer=observer, duration=1.0)
+    _, run = run_graph(tmp_path, domain_id, observer=observer, duration=1.0)
     assert run.meta['observer_type'] == observer
     assert_same_trajectories(run, sim_series('dc_motor', observer, 1.0))
 
@@ -40,8 +40,8 @@ def test_composed_lockstep_equals_sim(tmp_path, domain_id):
 def test_realtime_run_closes_the_loop(tmp_path, domain_id):
     # 500 Hz: what this 2-core machine sustains with five node processes and the test;
     # how well realtime keeps up is measured by `ftdob bench --graph`, not asserted here
-    result, run = run_graph(tmp_path, domain_id, observer='ftdob', duration=3.0,
-                            lockstep=False, sets=['plant.rate_hz=500.0'])
+    _, run = run_graph(tmp_path, domain_id, observer='ftdob', duration=3.0,
+                       lockstep=False, sets=['plant.rate_hz=500.0'])
     n = run.t_ns.size
     assert n > 700, n
     counts = run.meta['topic_counts']

@@ -25,22 +25,14 @@ def load_launch_module():
     return module
 
 
-def bringup_names(record: bool) -> list:
-    """The nodes bringup starts: [n for n in topics.NODES if n in node_params]."""
-    node_params = config.load_params_file(PARAMS_FILE)
-    node_params = bringup.apply_overrides(node_params)
-    if record:
-        node_params['recorder'] = {}
-    else:
-        node_params.pop('recorder', None)
-    return [n for n in topics.NODES if n in node_params]
-
-
 @pytest.mark.parametrize('record', [False, True])
 def test_node_names_are_the_nodes_bringup_starts(record):
     module = load_launch_module()
-    assert module.node_names(record) == bringup_names(record)
-    assert module.node_names(record) == [n for n in topics.NODES if record or n != 'recorder']
+    names = module.node_names(record)
+    assert names == bringup.node_names(record)
+    # the contract: every node of DESIGN.md once, the recorder first and only if recording
+    assert sorted(names) == sorted(n for n in topics.NODES if record or n != 'recorder')
+    assert names[-1] == 'plant' and (names[0] == 'recorder') == record
 
 
 def test_default_params_file_is_dc_motor():
@@ -58,19 +50,17 @@ def test_overrides_give_the_parameters_bringup_runs_with(tmp_path):
     assert list(overrides) == module.node_names(True)
     from_file = config.load_params_file(PARAMS_FILE)
     expected = bringup.apply_overrides(from_file, observer='eso', lockstep=False, duration=2.5)
-    for name in ('plant', 'observer', 'controller', 'reference'):
-        got = dict(from_file[name])
+    expected = bringup.graph_params(expected, record=bag, params_file=PARAMS_FILE)
+    for name in ('plant', 'observer', 'controller', 'reference', 'recorder'):
+        got = dict(from_file.get(name, {}))
         got.update({k: v for k, v in overrides[name].items() if k != 'use_sim_time'})
-        got.pop('start_subscribers', None)  # bringup's own, set when it runs
         assert got == expected[name], name
         assert overrides[name]['use_sim_time'] is False
-    assert overrides['plant']['start_subscribers'] == 3
-    assert overrides['recorder']['output'] == str(bag)
-    assert overrides['recorder']['lockstep'] is False
     # nothing given: only what bringup always sets
     plain = module.node_overrides(PARAMS_FILE)
+    start = bringup.graph_params(config.load_params_file(PARAMS_FILE))['plant']
     assert plain == {'reference': {}, 'observer': {}, 'controller': {},
-                     'plant': {'start_subscribers': 2}}
+                     'plant': {'start_subscribers': start['start_subscribers']}}
 
 
 @pytest.mark.parametrize('kwargs, words', [

@@ -1,21 +1,17 @@
 """Lockstep is deterministic under load: both cores busy, the same bits come out."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
+from ftdob_ros.graph.launcher import busy_processes
 from graph_helpers import run_graph
 
 pytestmark = pytest.mark.graph
 
-BUSY = 'import time\nend = time.monotonic() + 120\nwhile time.monotonic() < end:\n    pass\n'
-
 
 def test_lockstep_under_load_is_bit_identical(tmp_path, domain_id):
     _, quiet = run_graph(tmp_path, domain_id, observer='ftdob', duration=0.6, name='quiet')
-    hogs = [subprocess.Popen([sys.executable, '-c', BUSY]) for _ in range(2)]
+    hogs = busy_processes(2, 120)
     try:
         _, loaded = run_graph(tmp_path, domain_id, observer='ftdob', duration=0.6,
                               name='loaded')

@@ -1,6 +1,6 @@
 """Unit tests of the node helpers that need no running graph."""
 
-from ftdob_ros.nodes.common import reject_kind
+from ftdob_ros.nodes import common
 from ftdob_ros.nodes.common import StreamGuard
 
 MS = 1_000_000
@@ -11,16 +11,14 @@ def test_stream_guard_orders_stamps():
     assert g.check(1 * MS, rx_ns=1 * MS)[0] == 'new'
     assert g.check(2 * MS, rx_ns=2 * MS)[0] == 'new'
     assert g.check(2 * MS, rx_ns=3 * MS)[0] == 'duplicate'        # a lockstep re-send
-    verdict, why = g.check(int(1.5 * MS), rx_ns=4 * MS)           # older, stream live
-    assert verdict == 'reject' and reject_kind(why) == 'out of order'
+    assert g.check(int(1.5 * MS), rx_ns=4 * MS)[0] == common.OUT_OF_ORDER  # stream live
     assert g.check(3 * MS, rx_ns=5 * MS)[0] == 'new'
     assert g.check(900 * MS, rx_ns=6 * MS)[0] == 'reset'          # a gap in the stamps
 
 
 def test_stream_guard_future_stamps():
     g = StreamGuard(gap_ns=10**9, future_ns=500 * MS)
-    verdict, why = g.check(2 * 10**9, now_ns=10**9)
-    assert verdict == 'reject' and reject_kind(why) == 'stamp from the future'
+    assert g.check(2 * 10**9, now_ns=10**9)[0] == common.FUTURE
     assert g.check(10**9 + 1, now_ns=10**9)[0] == 'new'
 
 
@@ -28,7 +26,26 @@ def test_restarted_source_goes_back_in_time():
     g = StreamGuard(gap_ns=500 * MS)
     g.check(5_000 * MS, rx_ns=1_000 * MS)
     # right away, an old stamp is out of order ...
-    assert g.check(0, rx_ns=1_001 * MS)[0] == 'reject'
+    assert g.check(0, rx_ns=1_001 * MS)[0] == common.OUT_OF_ORDER
     # ... but after a quiet spell longer than the gap the source has restarted
     assert g.check(0, rx_ns=3_000 * MS)[0] == 'reset'
     assert g.check(1 * MS, rx_ns=3_001 * MS)[0] == 'new'
+
+
+class FakeJointState:
+    def __init__(self, name, position, velocity=None, effort=None):
+        self.name, self.position = name, position
+        self.velocity = velocity if velocity is not None else position
+        self.effort = effort if effort is not None else position
+
+
+def test_read_joint_kinds():
+    read = common.read_joint
+    assert read(FakeJointState(['j'], [1.0], [2.0]), 'j') == ((1.0, 2.0), '', '')
+    assert read(FakeJointState(['a', 'j'], [0.0, 1.0], [0.0, 2.0]), 'j')[0] == (1.0, 2.0)
+    assert read(FakeJointState([], []), 'j')[1] == common.EMPTY
+    assert read(FakeJointState(['a'], [1.0]), 'j')[1] == common.WRONG_JOINT
+    assert read(FakeJointState(['j', 'k'], [1.0]), 'j')[1] == common.MISMATCHED
+    assert read(FakeJointState(['j'], [float('nan')]), 'j')[1] == common.NON_FINITE
+    assert read(FakeJointState(['j'], [1.0], effort=[float('inf')]), 'j',
+                ('effort',))[1] == common.NON_FINITE

@@ -12,6 +12,7 @@ from ftdob_ros.core.profiles import Constant
 from ftdob_ros.core.profiles import Sine
 from ftdob_ros.core.profiles import Step
 from ftdob_ros.core.simulator import run
+from observer_laws import output_at
 
 KNOWN = models.FrictionModel(2.0, 1.0, 0.0)  # nominal = actual: the lumped d is d(t)
 
@@ -101,16 +102,25 @@ def test_discretisation_converges_to_continuous_time(make):
 @pytest.mark.parametrize('kind', ['ftdob', 'ldob', 'eso', 'ftdob_sign', 'none'])
 def test_bumpless_reset_outputs_the_given_estimate(kind):
     obs = ob.make_observer(kind, KNOWN, r1=8.0, r2=8.0, c=2.0, k=12.0, w=20.0)
+    y = (1.0, -4.0)
     for d0 in (0.0, 3.3, -57.25, 1e3):
-        obs.reset((1.0, -4.0), d0)
-        if kind == 'none':
-            assert obs.estimate == 0.0
+        obs.reset(y, d0)
+        expected = 0.0 if kind == 'none' else d0
+        assert obs.estimate == expected
+        # the internal state is what produces d0 (not just the stored number)
+        law = output_at(obs, y)
+        if law is None:  # the sign law on its sliding set: any |d_hat| <= r2 is consistent
+            assert abs(d0) <= obs.r2
         else:
-            assert obs.estimate == pytest.approx(d0, abs=1e-9 * max(1.0, abs(d0)))
-    # and the next update integrates from there without a jump
-    obs.reset((1.0, -4.0), 25.0)
+            assert law == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    # and the next sample continues from there without a jump
+    obs.reset(y, 25.0)
     after = obs.update((1.0 - 4e-3, -4.0), 0.0, 1e-3)
-    if kind in ('ftdob', 'ldob', 'eso'):
+    if kind == 'none':
+        assert after == 0.0
+    elif kind == 'ftdob_sign':
+        assert abs(after - 25.0) < obs.r1 * 4e-3 + 2 * obs.r2  # at most one switching step
+    else:
         assert abs(after - 25.0) < 2.0
 
 
@@ -147,6 +157,6 @@ def test_bad_samples_are_refused_and_change_nothing(x, u, dt, name):
     obs = ob.FTDOB(KNOWN, 8.0, 8.0, 2.0)
     obs.update((0.0, 1.0), 0.0, 1e-3)
     before = (obs.state.tolist(), obs.estimate)
-    with pytest.raises(ValueError, match=name):
+    with pytest.raises(ValueError, match=rf'^{name}\b'):
         obs.update(x, u, dt)
     assert (obs.state.tolist(), obs.estimate) == before

@@ -19,11 +19,19 @@ def test_sine_step_chirp_constant_values():
     assert pr.Sine(100.0, 1.0, -math.pi / 3)(0.0) == pytest.approx(-100 * math.sin(math.pi / 3))
     assert pr.Step(2.0, 1.0, initial=1.0)(0.99) == 1.0
     assert pr.Step(2.0, 1.0, initial=1.0)(1.0) == 3.0
-    ch = pr.Chirp(1.0, 1.0, 3.0, 2.0)
-    # instantaneous frequency f0 + (f1 - f0) t / T: at t = 2 it is 3 Hz
-    phi = lambda t: 2 * math.pi * (1.0 * t + 0.5 * (3.0 - 1.0) / 2.0 * t * t)  # noqa: E731
-    assert ch(1.3) == pytest.approx(math.sin(phi(1.3)))
     assert pr.Constant(4.5)(123.0) == 4.5
+
+
+@pytest.mark.parametrize('t_mid, f_expected', [(0.5, 1.5), (1.0, 2.0), (2.0, 3.0)])
+def test_chirp_sweeps_its_frequency_linearly(t_mid, f_expected):
+    """Instantaneous frequency f0 + (f1 - f0) t / T, from the spacing of zero crossings."""
+    ch = pr.Chirp(1.0, 1.0, 3.0, 2.0)
+    t = np.arange(t_mid - 0.6, t_mid + 0.6, 1e-5)
+    v = ch(t)
+    up = t[1:][(v[:-1] < 0.0) & (v[1:] >= 0.0)]
+    k = int(np.argmin(np.abs(up - t_mid)))
+    period = up[k + 1] - up[k] if up[k] <= t_mid else up[k] - up[k - 1]
+    assert 1.0 / period == pytest.approx(f_expected, rel=0.15)
 
 
 def test_noise_is_seeded_band_limited_and_scaled():

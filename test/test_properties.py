@@ -20,6 +20,7 @@ import pytest
 from ftdob_ros.core import models
 from ftdob_ros.core import observers as ob
 from ftdob_ros.core.backstepping import Backstepping
+from observer_laws import output_at
 
 PROFILE = settings(max_examples=150, derandomize=True, database=None, deadline=None,
                    suppress_health_check=[HealthCheck.too_slow])
@@ -60,7 +61,7 @@ def finite(*vals) -> bool:
 
 def assert_finite_observer(obs, d_hat):
     assert finite(d_hat), (obs, d_hat)
-    assert d_hat == obs.estimate or (d_hat != d_hat and obs.estimate != obs.estimate)
+    assert d_hat == obs.estimate
     assert finite(obs.estimate)
     assert np.isfinite(obs.state).all(), (obs, obs.state)
     if obs.state_estimate is not None:
@@ -71,21 +72,6 @@ def snapshot(obs):
     """Everything observable about an observer's state."""
     xe = obs.state_estimate
     return (obs.estimate, tuple(obs.state.tolist()), None if xe is None else tuple(xe))
-
-
-def output_at(obs, x):
-    """The observer's output equation evaluated at measurement x from its public state."""
-    xi = obs.state
-    if obs.kind == 'ftdob':
-        e = x[-1] - xi[0]
-        return obs.r1 * e + obs.r2 * math.tanh(obs.c * e)        # (30)
-    if obs.kind == 'ftdob_sign':
-        return None  # set-valued at x~ = 0: checked through the state instead
-    if obs.kind == 'ldob':
-        return xi[0] + obs.k * x[-1]                              # (33)
-    if obs.kind == 'eso':
-        return xi[obs.n]                                          # extended state of (34)
-    return 0.0
 
 
 # --- observers ------------------------------------------------------------------------------
@@ -128,13 +114,8 @@ def test_reset_is_bumpless(spec, seq, x, d_hat):
     assert obs.estimate == d_hat
     assert_finite_observer(obs, obs.estimate)
     out = output_at(obs, x)
-    if obs.kind == 'ftdob_sign':
-        # x~ = 0 (the set-valued sign covers [-r2, r2]) or r1 x~ + r2 sign(x~) = d_hat  (4)
-        e = x[-1] - obs.state[0]
-        if abs(d_hat) <= obs.r2:
-            assert e == 0.0
-        else:
-            out = obs.r1 * e + obs.r2 * math.copysign(1.0, e)
+    if obs.kind == 'ftdob_sign' and abs(d_hat) <= obs.r2:
+        assert out is None  # x~ = 0: the set-valued sign covers [-r2, r2]  (4)
     if out is not None:
         # the state is stored as x_hat = x - x~: rounding of order eps |x| through the slope
         slope = {'ftdob': obs.gains().get('r1', 0.0) + obs.gains().get('r2', 0.0)

@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -14,8 +13,8 @@ import yaml
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.graph import config
-from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import apply_overrides
+from graph_helpers import Graph
 from graph_helpers import run_graph
 
 pytestmark = pytest.mark.graph
@@ -64,8 +63,9 @@ def test_lockstep_bag_has_every_message_with_metadata(tmp_path, domain_id, stora
         'with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_JAZZY))'
         ' as r:\n'
         '    defs = {c.topic: bool(c.msgdef.data) for c in r.connections}\n'
-        '    stamps = [r.deserialize(raw, c.msgtype).header.stamp.nanosec for c, t, raw in\n'
+        '    stamps = [r.deserialize(raw, c.msgtype).header.stamp for c, t, raw in\n'
         '              r.messages([c for c in r.connections if c.topic == "/joint_states"])]\n'
+        '    stamps = [s.sec * 10**9 + s.nanosec for s in stamps]\n'
         'print(json.dumps({"defs": defs, "stamps": stamps[:5]}))\n')
     out = subprocess.run([sys.executable, '-c', code, str(tmp_path / 'bag')],
                          capture_output=True, text=True, timeout=60)
@@ -76,58 +76,36 @@ def test_lockstep_bag_has_every_message_with_metadata(tmp_path, domain_id, stora
     assert run.t_ns[:3].tolist() == [0, 1_000_000, 2_000_000]
 
 
-def _start_graph(tmp_path, domain_id, storage):
+def _recording_graph(tmp_path, domain_id, storage):
+    """A lockstep graph with a recorder (flushing every 0.2 s) that runs for a minute."""
     params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=60.0)
-    params['plant']['start_subscribers'] = 3
-    params['recorder'] = {'output': str(tmp_path / 'bag'), 'storage': storage,
-                          'lockstep': True, 'flush_period_s': 0.2,
-                          'run_config': json.dumps({'scenario': 'dc_motor',
-                                                    'parameters': params})}
-    path = tmp_path / 'params.yaml'
-    path.write_text(config.dump_params(params))
-    env = launcher.graph_env(domain_id)
-    lines = []
-    procs = {}
-    for name in topics.NODES:
-        procs[name] = launcher.NodeProcess(name, ['--ros-args', '--params-file', str(path)],
-                                           env, relay=lines.append)
-    return procs, lines
+    g = Graph(tmp_path, domain_id, params, storage=storage)
+    g.start_all()
+    return g
 
 
-def _wait_for_samples(tmp_path, n, procs, deadline_s=60.0):
-    """Wait until the recorded storage file holds roughly n samples (about 300 bytes each)."""
-    end = time.monotonic() + deadline_s
-    bag = tmp_path / 'bag'
-    while time.monotonic() < end:
-        files = list(bag.glob('*.mcap')) + list(bag.glob('*.db3'))
-        if files and files[0].stat().st_size > n * 300:
-            return
-        assert all(p.running for p in procs.values()), 'a node died'
-        time.sleep(0.1)
-    raise AssertionError('the recording did not grow')
-
-
-def _stop(procs, skip=()):
-    for name in ('plant', 'controller', 'observer', 'reference', 'recorder'):
-        if name in skip:
-            continue
-        p = procs[name]
-        p.interrupt()
-        assert p.wait(20.0) is not None, f'{name} did not stop'
+def _storage_grows_to(g, n_samples, deadline_s=60.0):
+    """Wait until the storage file holds roughly n samples (about 300 bytes each)."""
+    def big_enough():
+        files = list(g.bag.glob('*.mcap')) + list(g.bag.glob('*.db3'))
+        return bool(files) and files[0].stat().st_size > n_samples * 300
+    assert g.run_for(deadline_s, check=big_enough), 'the recording did not grow'
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigterm_closes_the_bag(tmp_path, domain_id, storage):
-    procs, lines = _start_graph(tmp_path, domain_id, storage)
+    g = _recording_graph(tmp_path, domain_id, storage)
     try:
-        _wait_for_samples(tmp_path, 1500, procs)
-        rec = procs['recorder']
+        _storage_grows_to(g, 1500)
+        rec = g.procs['recorder']
         os.killpg(rec.proc.pid, signal.SIGTERM)
-        assert rec.wait(20.0) == 0, '\n'.join(lines[-20:])
+        code = rec.wait(20.0)
     finally:
-        _stop(procs, skip=('recorder',))
-    assert (tmp_path / 'bag' / 'metadata.yaml').exists()
-    run = read_run(tmp_path / 'bag')
+        codes = g.stop_all()
+    assert code == 0, '\n'.join(g.log('recorder')[-20:])
+    assert all(c == 0 for c in codes.values()), codes
+    assert (g.bag / 'metadata.yaml').exists()
+    run = read_run(g.bag)
     assert not run.meta.get('recovered')
     assert run.t_ns.size > 500
     assert np.isfinite(run.e).all()
@@ -135,20 +113,21 @@ def test_sigterm_closes_the_bag(tmp_path, domain_id, storage):
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_sigkill_leaves_a_recoverable_bag(tmp_path, domain_id, storage):
-    procs, lines = _start_graph(tmp_path, domain_id, storage)
+    g = _recording_graph(tmp_path, domain_id, storage)
     try:
-        _wait_for_samples(tmp_path, 2500, procs)
-        time.sleep(0.5)
-        procs['recorder'].kill()
+        _storage_grows_to(g, 2500)
+        g.run_for(0.5)
+        g.kill('recorder')
     finally:
-        _stop(procs, skip=('recorder',))
-    assert not (tmp_path / 'bag' / 'metadata.yaml').exists()
-    out = subprocess.run([sys.executable, '-m', 'ftdob_ros.cli', 'analyze',
-                          str(tmp_path / 'bag')], capture_output=True, text=True, timeout=120)
+        codes = g.stop_all()
+    assert all(c == 0 for n, c in codes.items() if n != 'recorder'), codes
+    assert not (g.bag / 'metadata.yaml').exists()
+    out = subprocess.run([sys.executable, '-m', 'ftdob_ros.cli', 'analyze', str(g.bag)],
+                         capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert 'Traceback' not in out.stdout + out.stderr
     assert 'recover' in (out.stdout + out.stderr).lower()
-    run = read_run(tmp_path / 'bag')
+    run = read_run(g.bag)
     assert run.meta['recovered'] and run.t_ns.size > 1000
     assert run.label == 'ftdob'
 
@@ -169,7 +148,5 @@ def test_analyze_of_a_lockstep_bag_equals_analyze_of_ftdob_sim(tmp_path, domain_
     a, b = rows.values()
     keys = [k for k, v in a.items() if isinstance(v, float)]
     assert 'max_abs_error' in keys and 'est_rms' in keys and 'u_total_variation' in keys
-    for k in keys:
-        if np.isnan(a[k]) and np.isnan(b[k]):
-            continue
-        assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12), k
+    for k in keys:  # the same bits in, the same numbers out (NaN: a settling never reached)
+        assert a[k] == b[k] or (np.isnan(a[k]) and np.isnan(b[k])), (k, a[k], b[k])

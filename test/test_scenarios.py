@@ -68,7 +68,7 @@ def test_scenarios_are_complete_and_start_at_zero():
         assert sc.duration_s == (10.0 if name == 'dc_motor' else 4.0)
         r = sc.simulate('ftdob', duration=0.01)
         assert r.x[0].tolist() == [0.0, 0.0]
-        assert r.d_hat[0] == 0.0 or name != 'sim_open_square'
+        assert r.d_hat[0] == 0.0
 
 
 def test_simulation_is_deterministic():
