@@ -66,13 +66,14 @@ def test_lockstep_bag_has_every_message_with_metadata(tmp_path, domain_id, stora
         '    stamps = [r.deserialize(raw, c.msgtype).header.stamp for c, t, raw in\n'
         '              r.messages([c for c in r.connections if c.topic == "/joint_states"])]\n'
         '    stamps = [s.sec * 10**9 + s.nanosec for s in stamps]\n'
-        'print(json.dumps({"defs": defs, "stamps": stamps[:5]}))\n')
+        'print(json.dumps({"defs": defs, "stamps": sorted(set(stamps))[:5]}))\n')
     out = subprocess.run([sys.executable, '-c', code, str(tmp_path / 'bag')],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout)
     assert all(got['defs'].values()) and set(got['defs']) >= set(topics.RECORDED)
-    assert got['stamps'][:3] == [0, 1_000_000, 2_000_000]  # header stamps, not receive times
+    # header stamps, not receive times (a lockstep re-send repeats a stamp: hence the set)
+    assert got['stamps'][:3] == [0, 1_000_000, 2_000_000]
     assert run.t_ns[:3].tolist() == [0, 1_000_000, 2_000_000]
 
 
