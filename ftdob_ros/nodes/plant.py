@@ -129,13 +129,14 @@ class PlantNode(common.GraphNode):
             c.clock.sec, c.clock.nanosec = sec, nanosec
             self.pub_clock.publish(c)
             self.diag.count_out(topics.CLOCK)
-        if self.pub_true.get_subscription_count():  # evaluation only: skip when nobody listens
-            true = AccelStamped()
-            true.header.stamp = msg.header.stamp
-            true.header.frame_id = self.joint
-            true.accel.angular.z = float(self._d)
-            self.pub_true.publish(true)
-            self.diag.count_out(topics.TRUE_DISTURBANCE)
+        # always published (transient-local: a recorder that matches a moment late still
+        # gets the first samples; skipping it while nobody listened lost sample 0)
+        true = AccelStamped()
+        true.header.stamp = msg.header.stamp
+        true.header.frame_id = self.joint
+        true.accel.angular.z = float(self._d)
+        self.pub_true.publish(true)
+        self.diag.count_out(topics.TRUE_DISTURBANCE)
         self._sent_ns = common.now_steady_ns()
         self._published_at[self.stamp_ns] = self._sent_ns
         if len(self._published_at) > 10000:  # commands that never came
