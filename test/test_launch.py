@@ -63,6 +63,16 @@ def test_overrides_give_the_parameters_bringup_runs_with(tmp_path):
                      'plant': {'start_subscribers': start['start_subscribers']}}
 
 
+def test_set_values_get_the_declared_type():
+    """--set plant.rate_hz=500 reaches the node as 500.0 (rclpy refuses an int for a double)."""
+    base = config.load_params_file(PARAMS_FILE)
+    out = bringup.apply_overrides(base, sets=['plant.rate_hz=500', 'plant.substeps=2.0'])
+    assert out['plant']['rate_hz'] == 500.0 and type(out['plant']['rate_hz']) is float
+    assert out['plant']['substeps'] == 2 and type(out['plant']['substeps']) is int
+    with pytest.raises(bringup.BringupError, match='rate_hz'):
+        bringup.apply_overrides(base, sets=['plant.rate_hz=fast'])
+
+
 @pytest.mark.parametrize('kwargs, words', [
     ({'observer_type': 'kalman'}, 'observer_type'),
     ({'lockstep': 'maybe'}, 'lockstep'),

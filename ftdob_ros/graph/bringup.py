@@ -57,10 +57,13 @@ def apply_overrides(node_params: dict, *, observer=None, lockstep=None, duration
         out[node][param] = yaml.safe_load(text)
     for name, p in out.items():
         try:
-            P.check_types(name, p)
+            checked = P.check_types(name, p)
             P.BUILDERS[name](p)
         except ValueError as err:
             raise BringupError(f'node {name}: {err}') from err
+        # the converted values (--set plant.rate_hz=500 is the float 500.0 a node declares:
+        # rclpy refuses an integer for a double parameter)
+        out[name] = {k: checked.get(k, v) for k, v in p.items()}
     return out
 
 
