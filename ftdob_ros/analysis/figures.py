@@ -52,7 +52,7 @@ def overlay(runs, key: str, path, *, title: str, ylabel: str, true_key: str | No
     for i, run in enumerate(have):
         lines.append((run.label, run.t, getattr(run, key),
                       {'color': _color(run.label, i), 'lw': 1.0}))
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(9.5, 4))
     for label, t, v, style in lines:
         ax.plot(t, v, label=label, **style)
     ax.set_xlabel('time t [s]')
@@ -70,7 +70,8 @@ def overlay(runs, key: str, path, *, title: str, ylabel: str, true_key: str | No
             pad = 0.05 * (hi - lo) or 1.0
             ax.set_ylim(lo - pad, hi + pad)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc='best')
+    # outside the axes, right: inside, a legend hides the curves of some window
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return _save(fig, path)
 
 
