@@ -271,7 +271,7 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
         f'{", composed" if compose else ""}{f", recording to {record}" if record else ""}')
     try:
         if compose:
-            result = _run_composed(node_params, params_path, domain, say, timeout_s,
+            result = _run_composed(node_params, params_path, domain, say, quiet, timeout_s,
                                    collect=collect)
         else:
             result = _run_processes(node_params, params_path, domain, say, quiet, timeout_s,
@@ -404,7 +404,7 @@ def _wait_for_recorder(monitor, executor, never, procs, say, timeout_s=30.0):
         f'{timeout_s:g} s; starting the plant anyway')
 
 
-def _run_composed(node_params, params_path, domain, say, timeout_s, collect):
+def _run_composed(node_params, params_path, domain, say, quiet, timeout_s, collect):
     import rclpy
     from rclpy.context import Context
 
@@ -421,7 +421,10 @@ def _run_composed(node_params, params_path, domain, say, timeout_s, collect):
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     flag, old = _interrupted()
     context = Context()
-    rclpy.init(args=['--ros-args', '--params-file', str(params_path)], context=context,
+    # the nodes log on this process's console: --quiet keeps their warnings and errors only
+    args = ['--ros-args', '--params-file', str(params_path)] + \
+        (['--log-level', 'warn'] if quiet else [])
+    rclpy.init(args=args, context=context,
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     nodes = {}
     codes = {}

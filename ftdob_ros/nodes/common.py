@@ -24,6 +24,7 @@ from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.exceptions import ParameterException
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -317,6 +318,8 @@ class Diagnostics:
 
     def log_totals(self):
         """One log line with the messages published per topic (JSON), at shutdown."""
+        if not self.node.get_logger().is_enabled_for(LoggingSeverity.INFO):
+            return
         print(f'[INFO] [{self.node.get_name()}]: published {json.dumps(self.counts_out)}',
               flush=True)
 
