@@ -6,12 +6,16 @@
 - realtime at 1000 Hz and 500 Hz: the fraction of samples whose command had not arrived
   when the next sample was due (late), and the latency from publishing a state to
   receiving its command at the plant (p50, p99);
-- tracking: Me of a realtime run against the lockstep one (10 s each).
+- tracking: Me of a realtime run against the lockstep one (10 s each);
+- host: the floor this machine sets, before any node runs: the fraction of periods in which
+  a bare Python loop, alone, does not wake within half a period of its due time.
 """
 
 from __future__ import annotations
 
+import math
 import statistics
+import time
 
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
@@ -41,12 +45,56 @@ def _median(values):
     return statistics.median(values) if values else None
 
 
+def host_wakeups(hz: float, duration_s: float = 5.0, *, clock=time.monotonic_ns,
+                 sleep=time.sleep) -> dict:
+    """
+    A bare loop due every 1/hz s on the monotonic clock (sleep to 0.1 ms before the due
+    time, then poll): the fraction of the periods it did not wake within half a period of
+    the due time (woke later, or missed the period in a stall), the fraction of its
+    wake-ups that came later than that (stalls counted once, as the plant's ticks count),
+    and the lag percentiles.
+
+    Like a ROS timer, after a stall it goes on at the next due time still ahead (the
+    periods passed in the stall count as missed). No ROS, no other work: the floor the host
+    sets for any loop at that rate.
+    """
+    period = round(1e9 / hz)
+    n = max(1, int(round(duration_s * hz)))
+    t0 = clock()
+    on_time = 0
+    lags = []
+    k = 1
+    while k <= n:
+        due = t0 + k * period
+        while True:
+            now = clock()
+            if now >= due:
+                break
+            if due - now > 200_000:
+                sleep((due - now - 100_000) * 1e-9)
+        lag = now - due
+        lags.append(lag)
+        if lag <= period // 2:
+            on_time += 1
+        k = max(k + 1, (now - t0) // period + 1)  # the due times passed in a stall: missed
+    lags.sort()
+    return {'late_fraction': 1.0 - on_time / n,
+            'late_wakeup_fraction': 1.0 - on_time / len(lags),
+            'lag_p99_ms': lags[min(len(lags) - 1, math.ceil(0.99 * len(lags)) - 1)] * 1e-6,
+            'lag_max_ms': lags[-1] * 1e-6}
+
+
 def run(args, say=print) -> dict:
     """All graph figures; returns the JSON-shaped dict."""
     repeats = max(1, int(getattr(args, 'repeats', 3)))
     duration = getattr(args, 'duration', None) or 5.0
     quiet = [].append
-    out = {'lockstep': {}, 'realtime': {}, 'tracking': {}, 'runs': {}}
+    out = {'lockstep': {}, 'realtime': {}, 'tracking': {}, 'host': {}, 'runs': {}}
+    say(f'host: a bare loop at 1000 and 500 Hz, {repeats} x {duration:g} s ...')
+    for hz in (1000, 500):
+        runs = [host_wakeups(hz, duration) for _ in range(repeats)]
+        out['host'][str(hz)] = {key: _median([r[key] for r in runs]) for key in runs[0]}
+        out['runs'][f'host_{hz}'] = runs
     say(f'lockstep, 4 processes, {repeats} x {duration:g} s ...')
     rates = [_run(_params(args, lockstep=True, duration=duration), quiet,
                   collect=False)['stats']['steps_per_s'] for _ in range(repeats)]
@@ -111,6 +159,11 @@ def report(f: dict) -> str:
         late = f'late {100 * r["late_fraction"]:.2f} %'
         lat = f', latency p50 {p50:.3f} ms, p99 {p99:.3f} ms' if p50 is not None else ''
         lines.append(f'  realtime {hz:>4} Hz      : {late}{lat}')
+    for hz, r in f.get('host', {}).items():
+        lines.append(f'  host floor {hz:>4} Hz    : a bare loop alone misses '
+                     f'{100 * r["late_fraction"]:.2f} % of its periods, '
+                     f'{100 * r["late_wakeup_fraction"]:.2f} % of its wake-ups late (lag p99 '
+                     f'{r["lag_p99_ms"]:.3f} ms, max {r["lag_max_ms"]:.1f} ms)')
     if 'realtime_loaded' in f:
         r = f['realtime_loaded']['1000']
         n = f['realtime_loaded']['busy_processes']

@@ -1,0 +1,69 @@
+"""
+The host-floor figure of ``ftdob bench --graph`` counts late and missed periods as defined,
+checked on a scripted clock (the real one is measured by the benchmark, never asserted).
+"""
+
+import pytest
+
+from ftdob_ros.graph.bench_graph import host_wakeups
+from ftdob_ros.graph.bench_graph import report
+
+PERIOD = 2_000_000  # 500 Hz
+
+
+class ScriptedHost:
+    """
+    A monotonic clock [ns] that moves 1 us per reading, and a sleep that is exact except
+    for the stalls: ``stalls`` maps the number of a sleep (1-based; host_wakeups sleeps
+    once per wake-up) to the extra delay [ns] the host adds to it.
+    """
+
+    def __init__(self, stalls=None):
+        self.now = 0
+        self.sleeps = 0
+        self.stalls = dict(stalls or {})
+
+    def clock(self):
+        self.now += 1_000
+        return self.now
+
+    def sleep(self, seconds):
+        self.sleeps += 1
+        self.now += round(seconds * 1e9) + self.stalls.get(self.sleeps, 0)
+
+
+def run(stalls=None, n_periods=1000):
+    host = ScriptedHost(stalls)
+    return host_wakeups(500.0, n_periods / 500.0, clock=host.clock, sleep=host.sleep)
+
+
+def test_an_undisturbed_loop_is_on_time():
+    r = run()
+    assert r['late_fraction'] == 0.0 and r['late_wakeup_fraction'] == 0.0
+    assert r['lag_max_ms'] < 0.01
+
+
+def test_a_late_wakeup_and_a_stall_are_counted_as_defined():
+    # (the sleep ends 0.1 ms before the due time, so a stall s makes a lag of s - 0.1 ms)
+    # wake-up 100 comes 0.6 periods late: late, nothing missed; wake-up 500 comes 10.3
+    # periods late: late, and the 10 due times passed in the stall are missed
+    r = run({100: int(0.6 * PERIOD), 500: int(10.3 * PERIOD)})
+    assert r['late_fraction'] == pytest.approx((1 + 1 + 10) / 1000)
+    assert r['late_wakeup_fraction'] == pytest.approx(2 / (1000 - 10))
+    assert r['lag_max_ms'] == pytest.approx(10.3 * PERIOD * 1e-6 - 0.1, abs=0.01)
+
+
+def test_a_lag_under_half_a_period_is_on_time():
+    r = run({100: int(0.5 * PERIOD)})   # a lag of 0.9 ms < 1 ms
+    assert r['late_fraction'] == 0.0
+    assert r['lag_max_ms'] == pytest.approx(0.5 * PERIOD * 1e-6 - 0.1, abs=0.01)
+
+
+def test_report_shows_the_host_floor():
+    figures = {'lockstep': {'steps_per_s': 800.0, 'composed_steps_per_s': 2500.0},
+               'runs': {'lockstep': [800.0]}, 'realtime': {}, 'tracking': {},
+               'host': {'500': {'late_fraction': 0.05, 'late_wakeup_fraction': 0.012,
+                                'lag_p99_ms': 1.6, 'lag_max_ms': 31.7}}}
+    text = report(figures)
+    assert 'host floor  500 Hz' in text and '5.00 % of its periods' in text
+    assert '1.20 % of its wake-ups late' in text
