@@ -15,31 +15,29 @@ from rclpy.qos import ReliabilityPolicy
 
 DATA_DEPTH = 1000
 
+
+def reliable_volatile(depth: int) -> QoSProfile:
+    """Reliable, volatile, KEEP_LAST ``depth`` (the subscribers and /clock, /diagnostics)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 DATA_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DATA_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # subscribers of the graph: reliable and volatile, so they also match a real driver that
 # publishes VOLATILE; a short queue is enough for nodes that keep up
-DATA_SUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+DATA_SUB = reliable_volatile(100)
 
 # /clock in lockstep: reliable (rclpy's own TimeSource subscribes best effort, which matches)
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                   reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.VOLATILE)
+CLOCK = reliable_volatile(100)
 
-DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS = reliable_volatile(50)
 
 # realtime control inputs: only the newest sample matters (a backlog would only add delay)
-LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+LATEST = reliable_volatile(1)
 
 # realtime observer input: every sample if it keeps up, never a stale backlog
-RECENT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+RECENT = reliable_volatile(5)

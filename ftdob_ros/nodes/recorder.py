@@ -3,8 +3,8 @@
 with the rosbags library, for ``ros2 bag info/play``, Foxglove and PlotJuggler.
 
 Each topic is subscribed once a publisher appears, with QoS compatible with all of its
-publishers (reliable if they all are, transient-local if they all are) and a KEEP_ALL
-queue, so that in a lockstep run nothing is dropped. Messages are written as the raw CDR
+publishers (reliable if they all are, transient-local if they all are) and a deep KEEP_LAST
+queue (``compatible_qos``). Messages are written as the raw CDR
 bytes that arrived (header stamps intact) with the receive time of the node's clock (sim
 time in lockstep). The publishers' offered QoS and the message definitions go into the
 bag's metadata; the run's configuration (``run_config`` from ftdob bringup, and every node
@@ -33,6 +33,7 @@ from ftdob_ros.bag.reader import BagError
 from ftdob_ros.bag.writer import BagWriter
 from ftdob_ros.core import params as P
 from ftdob_ros.nodes import common
+from ftdob_ros.nodes import qos
 
 
 def message_class(msgtype: str):
@@ -127,7 +128,6 @@ class RecorderNode(common.GraphNode):
         self.writer = BagWriter(out, storage=self.params['storage'],
                                 flush_period_s=self.params['flush_period_s'], custom=custom)
         self.pending = list(dict.fromkeys(self.params['topics']))
-        self.subs = {}
         # node -> {param: value}: from run_config, then as seen on /parameter_events
         self.node_params = {n: dict(p) for n, p in
                             self.run_config.get('parameters', {}).items()}
@@ -137,11 +137,11 @@ class RecorderNode(common.GraphNode):
             self.observer_changes.append([self.get_clock().now().nanoseconds, initial])
         self.received = 0
         self.create_subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+                                 qos.reliable_volatile(1000))
         self.create_timer(0.05, self._discover, clock=common.steady_clock())
         self.create_timer(self.params['flush_period_s'], self.writer.flush,
                           clock=common.steady_clock())
-        self.diag.set_level(common.OK, f'recording to {self.writer.path}')
+        self.diag.set_phase(f'recording to {self.writer.path}')
         self._discover()
         self.get_logger().info(f'recording {", ".join(self.pending)} to {self.writer.path} '
                                f'({self.params["storage"]})')
@@ -159,7 +159,7 @@ class RecorderNode(common.GraphNode):
             except (ValueError, ImportError, AttributeError) as err:
                 self.throttle.warn(f'type {topic}', f'cannot record {topic} ({msgtype}): {err}')
                 continue
-            self.subs[topic] = self.create_subscription(
+            self.create_subscription(
                 cls, topic, lambda raw, t=topic: self._on_message(t, raw),
                 compatible_qos([i.qos_profile for i in infos]), raw=True)
             self.pending.remove(topic)
