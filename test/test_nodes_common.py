@@ -49,3 +49,55 @@ def test_read_joint_kinds():
     assert read(FakeJointState(['j'], [float('nan')]), 'j')[1] == common.NON_FINITE
     assert read(FakeJointState(['j'], [1.0], effort=[float('inf')]), 'j',
                 ('effort',))[1] == common.NON_FINITE
+
+
+class FakeNode:
+    """What Diagnostics uses of a node; published DiagnosticArrays are kept in ``sent``."""
+
+    def __init__(self):
+        self.sent = []
+
+    def create_publisher(self, *args):
+        return self
+
+    def publish(self, msg):
+        self.sent.append(msg.status[0])
+
+    def create_timer(self, *args, **kwargs):
+        return None
+
+    def get_name(self):
+        return 'plant'
+
+    def get_fully_qualified_name(self):
+        return '/plant'
+
+    def get_clock(self):
+        from rclpy.clock import Clock
+        return Clock()
+
+
+def test_diagnostics_conditions_do_not_hide_or_clear_each_other():
+    node = FakeNode()
+    diag = common.Diagnostics(node, dict)
+    diag.set_phase('realtime at 500 Hz')
+    diag.fault('publishers /joint_commands', common.WARN, '2 publishers on /joint_commands')
+    diag.fault('watchdog', common.ERROR, 'watchdog: input zeroed')
+    diag.clear('watchdog')      # the commands are back: the other condition stays
+    last = node.sent[-1]
+    assert last.level == common.WARN and last.message == '2 publishers on /joint_commands'
+    values = {kv.key: kv.value for kv in last.values}
+    assert values['phase'] == 'realtime at 500 Hz' and values['state'] == 'warn'
+    n = len(node.sent)
+    diag.clear('watchdog')      # clearing what is not raised publishes nothing
+    diag.fault('publishers /joint_commands', common.WARN, '2 publishers on /joint_commands')
+    assert len(node.sent) == n
+    diag.clear('publishers /joint_commands')
+    assert node.sent[-1].level == common.OK and node.sent[-1].message == 'realtime at 500 Hz'
+    # the phase goes with every status, also while a fault is shown (bringup reads it)
+    diag.fault('watchdog', common.WARN, 'watchdog: input zeroed')
+    diag.set_phase('complete: 10 samples')
+    diag.publish()
+    values = {kv.key: kv.value for kv in node.sent[-1].values}
+    assert values['phase'] == 'complete: 10 samples'
+    assert node.sent[-1].message == 'watchdog: input zeroed'

@@ -154,8 +154,9 @@ class Monitor:
                 self.recorder_waiting = set() if w == '-' else set(w.split(', '))
             if st.name == 'plant':
                 self.plant_status = values
-                if st.message.startswith('complete'):
-                    self.complete = st.message
+                phase = values.get('phase', '')
+                if phase.startswith('complete'):
+                    self.complete = phase
             old = self.levels.get(st.name)
             if old != (level, st.message):
                 names = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}

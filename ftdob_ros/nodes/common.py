@@ -274,7 +274,7 @@ class StreamGuard:
 class PublisherWatch:
     """Warns (throttled) when an input topic has more than one publisher."""
 
-    def __init__(self, node: Node, topic_names, throttle: Throttle, diag=None):
+    def __init__(self, node: Node, topic_names, throttle: Throttle, diag):
         self.node = node
         self.topics = list(topic_names)
         self.throttle = throttle
@@ -287,12 +287,14 @@ class PublisherWatch:
             infos = self.node.get_publishers_info_by_topic(topic)
             names = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos)
             self.publishers[topic] = names
+            key = f'publishers {topic}'
             if len(names) > 1:
-                self.throttle.warn(f'publishers {topic}', (
+                self.throttle.warn(key, (
                     f'{len(names)} publishers on {topic} ({", ".join(names)}): only one may '
                     f'publish; messages that break the stamp order are rejected'))
-                if self.diag is not None and self.diag.level == OK:
-                    self.diag.set_level(WARN, f'{len(names)} publishers on {topic}')
+                self.diag.fault(key, WARN, f'{len(names)} publishers on {topic}')
+            else:
+                self.diag.clear(key)
 
     def status(self) -> dict:
         return {f'publishers {t}': len(v) for t, v in self.publishers.items()}
@@ -300,21 +302,65 @@ class PublisherWatch:
 
 class Diagnostics:
     """
-    One DiagnosticStatus per node on /diagnostics at 1 Hz (wall clock) and on each change
-    of level: state, message rates in and out, rejected counts, last latency, extras.
+    One DiagnosticStatus per node on /diagnostics at 1 Hz (wall clock) and at once when its
+    level or message changes: state, phase, message rates in and out, rejected counts, last
+    latency, extras.
+
+    The node's ``phase`` (what it is doing: 'running', 'complete: 1000 samples') and its
+    ``faults`` (named conditions, each set and cleared by its own code: 'watchdog',
+    'estimate', 'publishers /joint_states') are kept apart, so one condition never hides
+    or clears another. Level: the worst fault, OK without; message: the faults', or the
+    phase.
     """
 
     def __init__(self, node: Node, status_fn, period_s: float = 1.0):
         self.node = node
         self.status_fn = status_fn
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self.level = None
-        self.message = ''
+        self.phase = ''
+        self.faults = {}          # key -> (level, message)
+        self._shown = None        # (level, message) last published
         self.counts_in = {}
         self.counts_out = {}
         self._last_counts = ({}, {})
         self._last_t = time.monotonic()
-        self.timer = node.create_timer(period_s, self.publish, clock=steady_clock())
+        node.create_timer(period_s, self.publish, clock=steady_clock())
+
+    @staticmethod
+    def _rank(level) -> int:
+        return level[0] if isinstance(level, bytes) else int(level)  # (the levels are bytes)
+
+    @property
+    def level(self):
+        return max((lv for lv, _ in self.faults.values()), key=self._rank, default=OK)
+
+    @property
+    def message(self) -> str:
+        if not self.faults:
+            return self.phase
+        worst_first = sorted(self.faults.values(), key=lambda f: -self._rank(f[0]))
+        return '; '.join(m for _, m in worst_first)
+
+    def set_phase(self, message: str):
+        """What the node is doing now."""
+        if message != self.phase:
+            self.phase = message
+            self._changed()
+
+    def fault(self, key: str, level: int, message: str):
+        """Raise (or update) the named condition ``key``."""
+        if self.faults.get(key) != (level, message):
+            self.faults[key] = (level, message)
+            self._changed()
+
+    def clear(self, key: str):
+        """The named condition ``key`` is over (no-op if it was not raised)."""
+        if self.faults.pop(key, None) is not None:
+            self._changed()
+
+    def _changed(self):
+        if (self.level, self.message) != self._shown:
+            self.publish()
 
     def log_totals(self):
         """One log line with the messages published per topic (JSON), at shutdown."""
@@ -328,13 +374,6 @@ class Diagnostics:
 
     def count_out(self, topic: str):
         self.counts_out[topic] = self.counts_out.get(topic, 0) + 1
-
-    def set_level(self, level: int, message: str):
-        """Change the node's state; publishes at once when the level changes."""
-        changed = level != self.level
-        self.level, self.message = level, message
-        if changed:
-            self.publish()
 
     def _rates(self):
         now = time.monotonic()
@@ -352,10 +391,12 @@ class Diagnostics:
         except Exception as err:  # a diagnostics bug must not stop the node
             extra = {'diagnostics_error': str(err)}
         rin, rout = self._rates()
-        status = DiagnosticStatus(level=self.level if self.level is not None else OK,
-                                  name=self.node.get_name(), message=self.message,
+        self._shown = (self.level, self.message)
+        status = DiagnosticStatus(level=self._shown[0], name=self.node.get_name(),
+                                  message=self._shown[1],
                                   hardware_id=self.node.get_fully_qualified_name())
-        values = [KeyValue(key='state', value=LEVEL_NAMES.get(status.level, 'unknown'))]
+        values = [KeyValue(key='state', value=LEVEL_NAMES.get(status.level, 'unknown')),
+                  KeyValue(key='phase', value=self.phase)]
         for k, v in rin.items():
             values.append(KeyValue(key=f'rate_in {k} [Hz]', value=f'{v:.1f}'))
         for k, v in rout.items():
@@ -428,7 +469,7 @@ def spin_node(node_class, args=None) -> int:
     failing ``shutdown()`` gives exit code 1.
     """
     stop = []
-    if getattr(node_class, 'own_signals', False):
+    if node_class.own_signals:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda signum, frame: stop.append(signum))
@@ -445,9 +486,9 @@ def spin_node(node_class, args=None) -> int:
         node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) + tuple(getattr(node_class, 'startup_errors', ())) \
+    except (ValueError, ParameterException) + tuple(node_class.startup_errors) \
             as err:
-        print(f'[ERROR] [{getattr(node_class, "kind", "node")}]: invalid configuration: {err}',
+        print(f'[ERROR] [{node_class.kind}]: invalid configuration: {err}',
               flush=True)
         code = 2
     finally:

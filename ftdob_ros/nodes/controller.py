@@ -48,7 +48,8 @@ class ControllerNode(common.GraphNode):
     """Backstepping controller node; see the module docstring."""
 
     kind = 'controller'
-    inputs = (topics.JOINT_STATES, topics.REFERENCE, topics.DISTURBANCE_ESTIMATE)
+    inputs = (topics.JOINT_STATES, topics.REFERENCE, topics.DISTURBANCE_ESTIMATE,
+              topics.STATE_ESTIMATE)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -64,11 +65,9 @@ class ControllerNode(common.GraphNode):
                                         future_ns=None if self.lockstep
                                         else common.FUTURE_NS)
         self._estimate_stale = False
-        self._reference_lost = False
         self._pending = None       # realtime: state waiting for its estimate
         self._degraded = False     # realtime: observer late or gone, answer states at once
-        self._hold = None
-        self._answering = False
+        self._hold = None          # realtime: the position held while the reference is lost
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, qos.DATA_PUB)
         mirror = self.params['command_mirror_topic']
         self.pub_mirror = self.create_publisher(Float64MultiArray, mirror, qos.DATA_PUB) \
@@ -80,7 +79,7 @@ class ControllerNode(common.GraphNode):
         self.create_subscription(AccelStamped, topics.DISTURBANCE_ESTIMATE, self._on_estimate,
                                  sub_qos)
         self.create_subscription(JointState, topics.STATE_ESTIMATE, self._on_xhat, sub_qos)
-        self.diag.set_level(common.OK, 'waiting for /joint_states')
+        self.diag.set_phase('waiting for /joint_states')
         self.get_logger().info(f'backstepping {self.controller.gains()} on joint '
                                f'{self.joint!r}, {"lockstep" if self.lockstep else "realtime"}')
 
@@ -130,6 +129,7 @@ class ControllerNode(common.GraphNode):
         return None
 
     def _on_xhat(self, msg: JointState):
+        self.diag.count_in(topics.STATE_ESTIMATE)
         x, kind, why = common.read_joint(msg, self.joint)
         if x is None:
             return self.reject(topics.STATE_ESTIMATE, kind, why)
@@ -216,11 +216,10 @@ class ControllerNode(common.GraphNode):
             if self._estimate_stale:
                 self._estimate_stale = False
                 self.get_logger().info('disturbance estimates are back')
-                self.diag.set_level(common.OK, 'running')
+                self.diag.clear('estimate')
         else:
-            if not self._estimate_stale:
-                self.diag.set_level(common.WARN, 'no fresh disturbance estimate: d_hat = 0')
             self._estimate_stale = True
+            self.diag.fault('estimate', common.WARN, 'no fresh disturbance estimate: d_hat = 0')
             self.throttle.warn('estimate', f'no disturbance estimate newer than '
                                            f'{self.params["estimate_timeout_s"]:g} s: '
                                            f'controlling with d_hat = 0')
@@ -229,16 +228,12 @@ class ControllerNode(common.GraphNode):
         if s_ref is not None and stamp - s_ref <= to_ns(self.params['reference_timeout_s']):
             ref = advance(self.refs[s_ref], seconds(stamp - s_ref))
             self._hold = None
-            if self._reference_lost:
-                self._reference_lost = False
-                self.diag.set_level(common.OK, 'running')
+            self.diag.clear('reference')
         else:
             if self._hold is None:
                 self._hold = y[0]
             ref = (self._hold, 0.0, 0.0)
-            if not self._reference_lost:
-                self.diag.set_level(common.WARN, 'no reference: holding position')
-            self._reference_lost = True
+            self.diag.fault('reference', common.WARN, 'no reference: holding position')
             self.throttle.warn('reference', f'no reference newer than '
                                             f'{self.params["reference_timeout_s"]:g} s: '
                                             f'holding the position {self._hold:.4f} rad')
@@ -264,9 +259,7 @@ class ControllerNode(common.GraphNode):
         self._send(stamp, u)
         if not self.lockstep:
             self.last_latency_ns = self.get_clock().now().nanoseconds - stamp
-        if not self._answering:
-            self._answering = True
-            self.diag.set_level(common.OK, 'running')
+        self.diag.set_phase('running')
 
     def _send(self, stamp, u):
         msg = JointState()
@@ -282,7 +275,7 @@ class ControllerNode(common.GraphNode):
     def status(self):
         return {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
                 'waiting_for_observer': not self._degraded,
-                'estimate_stale': self._estimate_stale, 'reference_lost': self._reference_lost}
+                'estimate_stale': self._estimate_stale, 'reference_lost': self._hold is not None}
 
 
 main = ControllerNode.main

@@ -48,7 +48,7 @@ class ObserverNode(common.GraphNode):
         # lockstep takes every sample; realtime never works through a stale backlog
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_state,
                                  qos.DATA_SUB if self.lockstep else qos.RECENT)
-        self.diag.set_level(common.OK, f'{self.observer.kind}: waiting for /joint_states')
+        self.diag.set_phase(f'{self.observer.kind}: waiting for /joint_states')
         self.get_logger().info(f'observer {self.observer!r} on joint {self.joint!r}')
 
     def _on_params(self, names):
@@ -62,7 +62,7 @@ class ObserverNode(common.GraphNode):
         self.switches += 1
         self.get_logger().info(f'observer now {new!r} (was {old}; changed: '
                                f'{", ".join(names)})')
-        self.diag.set_level(common.OK, f'{new.kind}: running')
+        self.diag.set_phase(f'{new.kind}: running')
 
     def _on_state(self, msg: JointState):
         self.diag.count_in(topics.JOINT_STATES)
@@ -97,7 +97,7 @@ class ObserverNode(common.GraphNode):
             self.last_latency_ns = now - stamp
         self._publish(stamp, d_hat, x_hat)
         if first:
-            self.diag.set_level(common.OK, f'{self.observer.kind}: running')
+            self.diag.set_phase(f'{self.observer.kind}: running')
         return None
 
     def _publish(self, stamp, d_hat, x_hat):

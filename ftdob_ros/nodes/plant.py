@@ -29,7 +29,6 @@ from ftdob_ros import topics
 from ftdob_ros.core import params as P
 from ftdob_ros.core.simulator import actuate
 from ftdob_ros.core.simulator import measure
-from ftdob_ros.core.timebase import ns_to_stamp
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import common
@@ -79,12 +78,12 @@ class PlantNode(common.GraphNode):
                                  qos.DATA_SUB)
         if self.lockstep:
             self.create_timer(0.05, self._lockstep_watch, clock=common.steady_clock())
-            self.diag.set_level(common.OK, 'lockstep: waiting for the graph')
+            self.diag.set_phase('lockstep: waiting for the graph')
             self._lockstep_watch()
         else:
             self._last_tick = None
             self.create_timer(seconds(self.dt_ns), self._tick, clock=common.steady_clock())
-            self.diag.set_level(common.OK, f'realtime at {1e9 / self.dt_ns:g} Hz')
+            self.diag.set_phase(f'realtime at {1e9 / self.dt_ns:g} Hz')
         self.get_logger().info(
             f'{self.params["model"]} plant, {"lockstep" if self.lockstep else "realtime"}, '
             f'dt = {seconds(self.dt_ns):g} s, joint {self.joint!r}')
@@ -115,9 +114,8 @@ class PlantNode(common.GraphNode):
         self._send()
 
     def _send(self):
-        sec, nanosec = ns_to_stamp(self.stamp_ns)
         msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        common.set_stamp(msg.header, self.stamp_ns)
         msg.name = [self.joint]
         msg.position = [float(self._y[0])]
         msg.velocity = [float(self._y[1])]
@@ -125,8 +123,7 @@ class PlantNode(common.GraphNode):
         self.pub_state.publish(msg)  # first: the observer -> controller path is the critical one
         self.diag.count_out(topics.JOINT_STATES)
         if self.pub_clock is not None:
-            c = ClockMsg()
-            c.clock.sec, c.clock.nanosec = sec, nanosec
+            c = ClockMsg(clock=msg.header.stamp)
             self.pub_clock.publish(c)
             self.diag.count_out(topics.CLOCK)
         # always published (transient-local: a recorder that matches a moment late still
@@ -179,8 +176,8 @@ class PlantNode(common.GraphNode):
         self.stamp_ns = self.t_ns
         if self.duration_ns is not None and self.t_ns >= self.duration_ns:
             return self._finish()
-        if self.diag.level != common.OK:
-            self.diag.set_level(common.OK, 'lockstep: running')
+        self.diag.clear('lockstep')
+        self.diag.set_phase('lockstep: running')
         return self._publish_sample(self.dt_ns)
 
     def _finish(self):
@@ -191,7 +188,7 @@ class PlantNode(common.GraphNode):
         rate = f', {self.steps_per_s:.0f} steps/s' if self.steps_per_s else ''
         self.get_logger().info(f'run complete: {self.k} samples, '
                                f'{seconds(self.t_ns):g} s of plant time{rate}')
-        self.diag.set_level(common.OK, f'complete: {self.k} samples')
+        self.diag.set_phase(f'complete: {self.k} samples')
 
     def _lockstep_watch(self):
         now = common.now_steady_ns()
@@ -212,8 +209,9 @@ class PlantNode(common.GraphNode):
             msg = (f'no command for sample {self.k} (t = {seconds(self.t_ns):g} s) within '
                    f'{self.params["lockstep_timeout_s"]:g} s: holding, re-sending the state')
             self.throttle.warn('lockstep', msg)
-            self.diag.set_level(common.WARN if self.k else common.OK,
-                                msg if self.k else 'lockstep: waiting for the graph')
+            if self.k:  # (sample 0 unanswered: the graph is still starting, phase says so)
+                self.diag.fault('lockstep', common.WARN, 'lockstep: holding, no command for '
+                                                         'the current sample')
             self._send()
         elif self.k == 0 and waited >= START_RESEND_NS:
             self._send()
@@ -243,12 +241,11 @@ class PlantNode(common.GraphNode):
         if self._last_cmd is not None and \
                 now - self._last_cmd[2] <= to_ns(self.params['command_timeout_s']):
             u = self._last_cmd[0]
-            if self.diag.level == common.WARN:
-                self.diag.set_level(common.OK, 'realtime: commands flowing')
+            self.diag.clear('watchdog')
         elif self._last_cmd is not None or self.k > 1000:
             self.throttle.warn('watchdog', f'no command for {self.params["command_timeout_s"]:g}'
                                            f' s: input set to zero (watchdog)')
-            self.diag.set_level(common.WARN, 'watchdog: input zeroed')
+            self.diag.fault('watchdog', common.WARN, 'watchdog: input zeroed')
         self.effort = actuate(self.plant, u, self.t_ns, elapsed)
         self.t_ns += elapsed
         self.k += 1

@@ -47,9 +47,9 @@ class ReferenceNode(common.GraphNode):
         elif self.lockstep:
             self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.CLOCK)
         else:
-            self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._tick,
-                                           clock=common.steady_clock())
-        self.diag.set_level(common.OK, 'running')
+            self.create_timer(1.0 / self.params['rate_hz'], self._tick,
+                              clock=common.steady_clock())
+        self.diag.set_phase('running')
         self.get_logger().info(f'reference {self.reference.params()}')
 
     def _on_params(self, names):
@@ -57,6 +57,7 @@ class ReferenceNode(common.GraphNode):
         self.get_logger().info(f'reference now {self.reference.params()}')
 
     def _on_jump(self, jump):
+        self.diag.count_in(topics.CLOCK)
         self._tick_at(self.get_clock().now().nanoseconds)
 
     def _on_still(self):
@@ -66,7 +67,6 @@ class ReferenceNode(common.GraphNode):
             self._tick_at(t_ns, resend=True)
 
     def _tick_at(self, t_ns, resend=False):
-        self.diag.count_in(topics.CLOCK)
         if self.last_clock is not None and t_ns < self.last_clock:
             self.throttle.warn('clock', 'the clock went backwards (plant restarted?)')
         if t_ns == self.last_clock and not resend:
@@ -78,6 +78,7 @@ class ReferenceNode(common.GraphNode):
 
     def _on_clock(self, msg: ClockMsg):
         # every /clock message is a tick (a re-sent one too: the graph waits for it)
+        self.diag.count_in(topics.CLOCK)
         self._tick_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec), resend=True)
 
     def _tick(self):
