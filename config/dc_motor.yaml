@@ -61,6 +61,6 @@ reference:
     amplitude: 100.0
     frequency: 0.5
     lockstep: true
-    rate_hz: 250.0
+    rate_hz: 1000.0
     reference_type: sine
     use_sim_time: true

@@ -234,7 +234,8 @@ class Chirp(Reference):
 def advance(point, h):
     """
     A reference point (x1d, x1d', x1d'') at time t, advanced to t + h by its derivatives
-    (second-order Taylor; exact at h = 0). Works on floats and arrays.
+    (Taylor: x1d to second order, x1d' to first order, x1d'' held; exact at h = 0). Works
+    on floats and arrays.
     """
     r0, r1, r2 = point
     return (r0 + r1 * h + 0.5 * r2 * h * h, r1 + r2 * h, r2)

@@ -207,10 +207,12 @@ SCENARIOS = {
                            'eso.w': 20.0, 'lockstep': True}, **_MOTOR_NOMINAL),
          'controller': dict(beta1=8.5, beta2=1.25, use_velocity_estimate=True, lockstep=True,
                             **_MOTOR_NOMINAL),
-         # realtime: the controller advances the freshest reference to each state's stamp
-         # with its derivatives; at 250 Hz the neglected third-order term is below 1e-4 rad
+         # realtime: the controller advances the freshest reference to each state's stamp,
+         # holding its acceleration (references.advance), whose error x1d''' h enters the
+         # law (35) directly: at the plant's rate (mean hold 0.5 ms) that is ~0.05 rad of
+         # tracking; at 250 Hz it was ~0.16 rad, the size of the paper's Me
          'reference': {'reference_type': 'sine', 'amplitude': 100.0, 'frequency': 0.5,
-                       'rate_hz': 250.0, 'lockstep': True}},
+                       'rate_hz': 1000.0, 'lockstep': True}},
         10.0, figures={'tracking_errors': 8, 'estimate': 9, 'input': 10}),
 }
 
