@@ -12,10 +12,21 @@ import sys
 from pathlib import Path
 
 from ftdob_ros.core.observers import OBSERVER_TYPES
+from ftdob_ros.graph.bench_graph import SECTIONS as BENCH_GRAPH_SECTIONS
 
 
 class CliError(ValueError):
     """A user error: printed as one line, exit code 2."""
+
+
+def _count(text):
+    try:
+        value = int(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f'not an integer: {text!r}') from err
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'must be >= 0, got {text!r}')
+    return value
 
 
 def _positive_float(text):
@@ -158,8 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--params', type=Path, default=None, help='(--graph) params YAML')
     p.add_argument('--duration', type=_positive_float, default=None,
                    help='(--graph) seconds per run')
-    p.add_argument('--load', type=int, default=0, metavar='N',
+    p.add_argument('--load', type=_count, default=0, metavar='N',
                    help='(--graph) also run realtime at 1 kHz with N busy processes')
+    p.add_argument('--only', nargs='+', metavar='SECTION',
+                   choices=BENCH_GRAPH_SECTIONS,
+                   help=f'(--graph) only these sections: {" ".join(BENCH_GRAPH_SECTIONS)} '
+                        f'(default: all)')
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser('bringup', help='start the ROS graph (one process per node)')

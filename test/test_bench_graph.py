@@ -5,6 +5,7 @@ checked on a scripted clock (the real one is measured by the benchmark, never as
 
 import pytest
 
+from ftdob_ros.core.metrics import percentile
 from ftdob_ros.graph.bench_graph import host_wakeups
 from ftdob_ros.graph.bench_graph import report
 
@@ -67,3 +68,25 @@ def test_report_shows_the_host_floor():
     text = report(figures)
     assert 'host floor  500 Hz' in text and '5.00 % of its periods' in text
     assert '1.20 % of its wake-ups late' in text
+
+
+def test_report_of_some_sections_and_missing_figures():
+    """--only realtime, and a loaded run without Table 1 (too short): no crash, 'n/a'."""
+    figures = {'lockstep': {}, 'runs': {}, 'host': {}, 'tracking': {},
+               'realtime': {'500': {'late_fraction': 0.0, 'latency_p50_ms': None,
+                                    'latency_p99_ms': None}},
+               'realtime_loaded': {'busy_processes': 2, '1000': {
+                   'late_fraction': None, 'latency_p50_ms': 1.0, 'latency_p99_ms': 2.0,
+                   'me': None}}}
+    text = report(figures)
+    assert 'lockstep' not in text and 'host floor' not in text and 'Me (last' not in text
+    assert 'realtime  500 Hz      : late 0.00 %, latency p50 n/a' in text
+    assert '2 busy processes: late n/a, Me n/a' in text
+
+
+def test_percentile_is_the_nearest_rank():
+    values = list(range(101))
+    assert [percentile(values, p) for p in (0, 50, 99, 100)] == [0, 50, 99, 100]
+    assert percentile([7], 99) == 7
+    with pytest.raises(ValueError):
+        percentile([], 50)

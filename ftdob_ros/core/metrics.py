@@ -149,6 +149,14 @@ def control_effort(t, u) -> dict:
             'u_total_variation': float(np.sum(np.abs(np.diff(u))))}
 
 
+def percentile(sorted_values, p: float):
+    """The p-th percentile of an ascending sequence by nearest rank round(p/100 (n-1))."""
+    n = len(sorted_values)
+    if not n:
+        raise ValueError('percentile of an empty sequence')
+    return sorted_values[int(round(p / 100 * (n - 1)))]
+
+
 def estimate_period(t: np.ndarray, x1d: np.ndarray) -> float | None:
     """
     Reference period [s]: median spacing of the upward crossings of x1d - mean(x1d).

@@ -13,20 +13,14 @@
 
 from __future__ import annotations
 
-import math
 import statistics
 import time
 
+from ftdob_ros.core.metrics import percentile
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.graph.bringup import bringup
-
-
-def _params(args, **overrides):
-    params = config.load_params_file(args.params) if getattr(args, 'params', None) \
-        else config.scenario_node_params('dc_motor')
-    return apply_overrides(params, **overrides)
 
 
 def _run(params, say, **kw):
@@ -52,7 +46,7 @@ def host_wakeups(hz: float, duration_s: float = 5.0, *, clock=time.monotonic_ns,
     time, then poll): the fraction of the periods it did not wake within half a period of
     the due time (woke later, or missed the period in a stall), the fraction of its
     wake-ups that came later than that (stalls counted once, as the plant's ticks count),
-    and the lag percentiles.
+    and the lag's p99 and maximum.
 
     Like a ROS timer, after a stall it goes on at the next due time still ahead (the
     periods passed in the stall count as missed). No ROS, no other work: the floor the host
@@ -76,90 +70,101 @@ def host_wakeups(hz: float, duration_s: float = 5.0, *, clock=time.monotonic_ns,
         lags.append(lag)
         if lag <= period // 2:
             on_time += 1
-        k = max(k + 1, (now - t0) // period + 1)  # the due times passed in a stall: missed
+        k = (now - t0) // period + 1  # the next due time ahead (those passed: missed)
     lags.sort()
     return {'late_fraction': 1.0 - on_time / n,
             'late_wakeup_fraction': 1.0 - on_time / len(lags),
-            'lag_p99_ms': lags[min(len(lags) - 1, math.ceil(0.99 * len(lags)) - 1)] * 1e-6,
+            'lag_p99_ms': percentile(lags, 99) * 1e-6,
             'lag_max_ms': lags[-1] * 1e-6}
 
 
+SECTIONS = ('host', 'lockstep', 'realtime', 'loaded', 'tracking')
+STAT_KEYS = ('late_fraction', 'latency_p50_ms', 'latency_p99_ms')
+
+
+def _medians(dicts, keys) -> dict:
+    return {k: _median([d[k] for d in dicts]) for k in keys}
+
+
 def run(args, say=print) -> dict:
-    """All graph figures; returns the JSON-shaped dict."""
-    repeats = max(1, int(getattr(args, 'repeats', 3)))
-    duration = getattr(args, 'duration', None) or 5.0
+    """The graph figures of ``args.only`` (default: all sections); the JSON-shaped dict."""
+    repeats = max(1, args.repeats)
+    duration = args.duration or 5.0
+    only = set(args.only or SECTIONS)
+    base = config.load_params_file(args.params) if args.params \
+        else config.scenario_node_params('dc_motor')
     quiet = [].append
+
+    def params(**overrides):
+        return apply_overrides(base, **overrides)
+
+    def realtime(hz, seconds, collect=False):
+        return _run(params(lockstep=False, duration=seconds, sets=[f'plant.rate_hz={hz:.1f}']),
+                    quiet, collect=collect)
+
     out = {'lockstep': {}, 'realtime': {}, 'tracking': {}, 'host': {}, 'runs': {}}
-    say(f'host: a bare loop at 1000 and 500 Hz, {repeats} x {duration:g} s ...')
-    for hz in (1000, 500):
-        runs = [host_wakeups(hz, duration) for _ in range(repeats)]
-        out['host'][str(hz)] = {key: _median([r[key] for r in runs]) for key in runs[0]}
-        out['runs'][f'host_{hz}'] = runs
-    say(f'lockstep, 4 processes, {repeats} x {duration:g} s ...')
-    rates = [_run(_params(args, lockstep=True, duration=duration), quiet,
-                  collect=False)['stats']['steps_per_s'] for _ in range(repeats)]
-    out['lockstep']['steps_per_s'] = _median(rates)
-    out['runs']['lockstep'] = rates
-    say('lockstep, composed ...')
-    rates = [_run(_params(args, lockstep=True, duration=duration), quiet, collect=False,
-                  compose=True)['stats']['steps_per_s'] for _ in range(repeats)]
-    out['lockstep']['composed_steps_per_s'] = _median(rates)
-    out['runs']['composed'] = rates
-    for hz in (1000, 500):
-        say(f'realtime at {hz} Hz, {repeats} x {duration:g} s ...')
-        stats = []
-        for _ in range(repeats):
-            p = _params(args, lockstep=False, duration=duration,
-                        sets=[f'plant.rate_hz={float(hz)}'])
-            stats.append(_run(p, quiet, collect=False)['stats'])
-        out['realtime'][str(hz)] = {
-            'late_fraction': _median([s['late_fraction'] for s in stats]),
-            'latency_p50_ms': _median([s['latency_p50_ms'] for s in stats]),
-            'latency_p99_ms': _median([s['latency_p99_ms'] for s in stats]),
-        }
-        out['runs'][f'realtime_{hz}'] = stats
-    load = int(getattr(args, 'load', 0) or 0)
-    if load:
-        say(f'realtime at 1000 Hz with {load} busy processes loading the cores ...')
-        hogs = launcher.busy_processes(load, 3600)
+    if 'host' in only:
+        say(f'host: a bare loop at 1000 and 500 Hz, {repeats} x {duration:g} s ...')
+        for hz in (1000, 500):
+            runs = [host_wakeups(hz, duration) for _ in range(repeats)]
+            out['host'][str(hz)] = _medians(runs, runs[0])
+            out['runs'][f'host_{hz}'] = runs
+    if 'lockstep' in only:
+        for key, compose in (('steps_per_s', False), ('composed_steps_per_s', True)):
+            say(f'lockstep, {"composed" if compose else "4 processes"}, {repeats} x '
+                f'{duration:g} s ...')
+            rates = [_run(params(lockstep=True, duration=duration), quiet, collect=False,
+                          compose=compose)['stats']['steps_per_s'] for _ in range(repeats)]
+            out['lockstep'][key] = _median(rates)
+            out['runs']['composed' if compose else 'lockstep'] = rates
+    if 'realtime' in only:
+        for hz in (1000, 500):
+            say(f'realtime at {hz} Hz, {repeats} x {duration:g} s ...')
+            stats = [realtime(hz, duration)['stats'] for _ in range(repeats)]
+            out['realtime'][str(hz)] = _medians(stats, STAT_KEYS)
+            out['runs'][f'realtime_{hz}'] = stats
+    if 'loaded' in only and args.load > 0:
+        say(f'realtime at 1000 Hz with {args.load} busy processes loading the cores ...')
+        hogs = launcher.busy_processes(args.load, 3600)
         try:
-            stats, mes = [], []
-            for _ in range(repeats):
-                p = _params(args, lockstep=False, duration=10.0)
-                result = _run(p, quiet, collect=True)
-                stats.append(result['stats'])
-                mes.append(_me(result))
+            results = [realtime(1000, 10.0, collect=True) for _ in range(repeats)]
         finally:
             for h in hogs:
                 h.kill()
                 h.wait()
-        out['realtime_loaded'] = {'busy_processes': load, '1000': {
-            'late_fraction': _median([s['late_fraction'] for s in stats]),
-            'latency_p50_ms': _median([s['latency_p50_ms'] for s in stats]),
-            'latency_p99_ms': _median([s['latency_p99_ms'] for s in stats]),
-            'me': _median(mes)}}
+        stats = [r['stats'] for r in results]
+        out['realtime_loaded'] = {'busy_processes': args.load, '1000': dict(
+            _medians(stats, STAT_KEYS), me=_median([_me(r) for r in results]))}
         out['runs']['realtime_loaded'] = stats
-    say('tracking: Me of realtime (1000 Hz) against lockstep, 10 s each ...')
-    for mode, lockstep in (('lockstep', True), ('realtime', False)):
-        result = _run(_params(args, lockstep=lockstep, duration=10.0), quiet, collect=True)
-        out['tracking'][mode] = _me(result)
+    if 'tracking' in only:
+        say('tracking: Me of realtime (1000 Hz) against lockstep, 10 s each ...')
+        out['tracking']['lockstep'] = _me(_run(params(lockstep=True, duration=10.0), quiet,
+                                               collect=True))
+        out['tracking']['realtime'] = _me(realtime(1000, 10.0, collect=True))
     return out
 
 
+def _num(v, fmt, unit=''):
+    return 'n/a' if v is None else f'{v:{fmt}}{unit}'
+
+
+def _pct(fraction):
+    return _num(None if fraction is None else 100 * fraction, '.2f', ' %')
+
+
 def report(f: dict) -> str:
-    """Human-readable figures."""
+    """Human-readable figures (of the sections that were run)."""
+    lines = ['ROS graph (dc_motor scenario):']
     lk = f['lockstep']
-    lines = ['ROS graph (dc_motor scenario):',
-             f'  lockstep, 4 processes : {lk["steps_per_s"]:.0f} steps/s (median; runs '
-             f'{", ".join(f"{v:.0f}" for v in f["runs"]["lockstep"])})',
-             f'  lockstep, composed    : {lk["composed_steps_per_s"]:.0f} steps/s']
+    if lk:
+        lines += [f'  lockstep, 4 processes : {_num(lk["steps_per_s"], ".0f")} steps/s (median;'
+                  f' runs {", ".join(_num(v, ".0f") for v in f["runs"]["lockstep"])})',
+                  f'  lockstep, composed    : {_num(lk["composed_steps_per_s"], ".0f")} steps/s']
     for hz, r in f['realtime'].items():
-        p50 = r['latency_p50_ms']
-        p99 = r['latency_p99_ms']
-        late = f'late {100 * r["late_fraction"]:.2f} %'
-        lat = f', latency p50 {p50:.3f} ms, p99 {p99:.3f} ms' if p50 is not None else ''
-        lines.append(f'  realtime {hz:>4} Hz      : {late}{lat}')
-    for hz, r in f.get('host', {}).items():
+        lines.append(f'  realtime {hz:>4} Hz      : late {_pct(r["late_fraction"])}, latency '
+                     f'p50 {_num(r["latency_p50_ms"], ".3f", " ms")}, '
+                     f'p99 {_num(r["latency_p99_ms"], ".3f", " ms")}')
+    for hz, r in f['host'].items():
         lines.append(f'  host floor {hz:>4} Hz    : a bare loop alone misses '
                      f'{100 * r["late_fraction"]:.2f} % of its periods, '
                      f'{100 * r["late_wakeup_fraction"]:.2f} % of its wake-ups late (lag p99 '
@@ -167,10 +172,11 @@ def report(f: dict) -> str:
     if 'realtime_loaded' in f:
         r = f['realtime_loaded']['1000']
         n = f['realtime_loaded']['busy_processes']
-        lines.append(f'  realtime 1000 Hz, {n} busy processes: '
-                     f'late {100 * r["late_fraction"]:.2f} %, Me {r["me"]:.4f} rad')
+        lines.append(f'  realtime 1000 Hz, {n} busy processes: late '
+                     f'{_pct(r["late_fraction"])}, Me {_num(r["me"], ".4f", " rad")}')
     t = f['tracking']
-    if t.get('lockstep') is not None and t.get('realtime') is not None:
-        lines.append(f'  Me (last 2 periods of 10 s): lockstep {t["lockstep"]:.4f} rad, '
-                     f'realtime {t["realtime"]:.4f} rad')
+    if t:
+        lines.append(f'  Me (last 2 periods of 10 s): lockstep '
+                     f'{_num(t["lockstep"], ".4f", " rad")}, realtime '
+                     f'{_num(t["realtime"], ".4f", " rad")}')
     return '\n'.join(lines)

@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
+from ftdob_ros.core.metrics import percentile
 from ftdob_ros.core.simulator import actuate
 from ftdob_ros.core.simulator import measure
 from ftdob_ros.core.timebase import seconds
@@ -270,9 +271,7 @@ class PlantNode(common.GraphNode):
         lat = sorted(self.latencies_ns)
 
         def pct(p):
-            if not lat:
-                return None
-            return lat[min(len(lat) - 1, int(round(p / 100 * (len(lat) - 1))))] * 1e-6
+            return percentile(lat, p) * 1e-6 if lat else None
 
         ticks = self.k if not self.lockstep else 0
         return {'samples': self.k, 'ticks': ticks, 'late': self.late,
