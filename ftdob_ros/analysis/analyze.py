@@ -2,7 +2,7 @@
 ``ftdob analyze``: the comparison table (and figures) of recorded bags and sim results.
 
 Every input, a rosbag2 bag or an ``ftdob sim --out`` result (``.npz``), becomes a
-:class:`~ftdob_ros.analysis.series.RunSeries` and goes through the one analysis path,
+:class:`~ftdob_ros.core.series.RunSeries` and goes through the one analysis path,
 :func:`ftdob_ros.analysis.series.analyze`, so a bag of a lockstep graph run and the offline
 simulation of the same configuration give the same row.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 from ftdob_ros.analysis import tables
 from ftdob_ros.analysis.series import analyze
 from ftdob_ros.analysis.series import from_sim
-from ftdob_ros.analysis.series import RunSeries
+from ftdob_ros.core.series import RunSeries
 from ftdob_ros.bag.reader import BagError
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.core.metrics import MetricsError

@@ -98,8 +98,7 @@ def render_tables(metrics: dict, fmt: str = 'table') -> str:
     for name, by_obs in metrics.items():
         sc = SCENARIOS[name]
         rows = list(by_obs.items())
-        cols = tables.TABLE1 + (('est_max', 'max abs d~ [rad/s^2]'),
-                                ('est_rms', 'RMS d~ [rad/s^2]'))
+        cols = tables.TABLE1 + tuple(c for c in tables.EXTRA if c[0] in ('est_max', 'est_rms'))
         blocks.append(tables.render(rows, fmt, cols, title=f'{name}: {sc.title}'))
     if 'dc_motor' in metrics:
         blocks.append(tables.render(tables.paper_rows(), fmt, tables.TABLE1,

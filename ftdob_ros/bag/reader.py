@@ -34,7 +34,7 @@ from ftdob_ros.core.metrics import estimate_period
 from ftdob_ros.core.references import advance
 from ftdob_ros.core.series import RunSeries
 from ftdob_ros.core.timebase import NS_PER_S
-from ftdob_ros.core.timebase import stamp_to_ns
+from ftdob_ros.core.timebase import header_ns as header_stamp  # the public name here
 
 DEFAULT_JOINT = P.defaults('observer')['joint_name']
 DATA_TOPICS = (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE,
@@ -100,11 +100,6 @@ def read_messages(path) -> dict:
     if not path.exists():
         raise BagError(f'{path} does not exist')
     return dict(_load(path).messages)
-
-
-def header_stamp(msg) -> int:
-    """Header stamp of a decoded message [ns]."""
-    return _stamp(msg)
 
 
 class _Loaded:
@@ -394,9 +389,6 @@ def _sidecar_custom(sidecar: Path) -> dict:
 
 # -- building the series ---------------------------------------------------------------
 
-def _stamp(msg) -> int:
-    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
-
 
 def _by_stamp(msgs, value):
     """
@@ -408,7 +400,7 @@ def _by_stamp(msgs, value):
     for msg in msgs:
         v = value(msg)
         if v is not None:
-            last[_stamp(msg)] = v
+            last[header_stamp(msg)] = v
     stamps = np.array(sorted(last), dtype=np.int64)
     return stamps, [last[s] for s in stamps.tolist()]
 

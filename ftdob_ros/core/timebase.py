@@ -42,6 +42,11 @@ def stamp_to_ns(sec: int, nanosec: int) -> int:
     return int(sec) * NS_PER_S + int(nanosec)
 
 
+def header_ns(msg) -> int:
+    """The header stamp of a message (ROS or rosbags) in integer nanoseconds."""
+    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
 def ns_to_stamp(ns: int) -> tuple[int, int]:
     """Split integer nanoseconds into (sec, nanosec) of a ROS stamp."""
     sec, nanosec = divmod(int(ns), NS_PER_S)

@@ -24,7 +24,7 @@ from ftdob_ros.core import metrics as M
 from ftdob_ros.core import params as P
 from ftdob_ros.core.references import advance
 from ftdob_ros.core.timebase import NS_PER_S
-from ftdob_ros.core.timebase import stamp_to_ns
+from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 
@@ -165,13 +165,13 @@ class Monitor:
 
     def _on_state(self, msg):
         if msg.position:
-            self.states[stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)] = \
+            self.states[header_ns(msg)] = \
                 msg.position[0]  # a re-sent state keeps its last value
 
     def _on_ref(self, msg):
         if msg.points and msg.points[0].positions:
             p = msg.points[0]
-            self.refs[stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)] = (
+            self.refs[header_ns(msg)] = (
                 p.positions[0], p.velocities[0] if p.velocities else 0.0,
                 p.accelerations[0] if p.accelerations else 0.0)
 

@@ -31,12 +31,10 @@ def main_demo(args) -> int:
     bags = []
     for observer in COMPARED:
         params = config.scenario_node_params(SCENARIO, observer)
-        if args.duration:
-            params['plant']['duration_s'] = float(args.duration)
         bag = out / 'bags' / observer
         lines = []
-        result = bringup(params, record=bag, say=lines.append, quiet=True, timeout_s=600.0,
-                         scenario=SCENARIO)
+        result = bringup(params, duration=args.duration, record=bag, say=lines.append,
+                         quiet=True, timeout_s=600.0, scenario=SCENARIO)
         print(f'  {observer:6s} ' + ' | '.join(result['summary'][:2]), flush=True)
         if result['code'] != 0:
             print('\n'.join(lines[-30:]))

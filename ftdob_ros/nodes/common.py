@@ -33,7 +33,6 @@ from ftdob_ros import topics
 from ftdob_ros.core import params as P
 from ftdob_ros.core.timebase import ns_to_stamp
 from ftdob_ros.core.timebase import seconds
-from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.nodes import qos
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -185,11 +184,6 @@ class Rejections:
 def finite(*values) -> bool:
     """True if every value is a finite float."""
     return all(math.isfinite(v) for v in values)
-
-
-def stamp_ns(msg) -> int:
-    """Header stamp of a message in integer nanoseconds."""
-    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
 def set_stamp(header, ns: int):

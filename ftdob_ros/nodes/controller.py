@@ -23,6 +23,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
 from ftdob_ros.core.references import advance
+from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import common
@@ -107,7 +108,7 @@ class ControllerNode(common.GraphNode):
         r = (float(p.positions[0]), float(p.velocities[0]), float(p.accelerations[0]))
         if not common.finite(*r):
             return self.reject(topics.REFERENCE, common.NON_FINITE, f'reference {r}')
-        stamp = common.stamp_ns(msg)
+        stamp = header_ns(msg)
         self.refs[stamp] = r
         self._trim(self.refs)
         if self.lockstep:
@@ -119,7 +120,7 @@ class ControllerNode(common.GraphNode):
         d = float(msg.accel.angular.z)
         if not common.finite(d):
             return self.reject(topics.DISTURBANCE_ESTIMATE, common.NON_FINITE, f'd_hat {d}')
-        stamp = common.stamp_ns(msg)
+        stamp = header_ns(msg)
         self.estimates[stamp] = d
         self._trim(self.estimates)
         if self.lockstep:
@@ -133,7 +134,7 @@ class ControllerNode(common.GraphNode):
         x, kind, why = common.read_joint(msg, self.joint)
         if x is None:
             return self.reject(topics.STATE_ESTIMATE, kind, why)
-        stamp = common.stamp_ns(msg)
+        stamp = header_ns(msg)
         self.xhats[stamp] = x
         self._trim(self.xhats)
         if self.lockstep:
@@ -147,7 +148,7 @@ class ControllerNode(common.GraphNode):
         y, kind, why = common.read_joint(msg, self.joint)
         if y is None:
             return self.reject(topics.JOINT_STATES, kind, why)
-        stamp = common.stamp_ns(msg)
+        stamp = header_ns(msg)
         now = None if self.lockstep else self.get_clock().now().nanoseconds
         verdict, why = self.guard.check(stamp, now_ns=now)
         if verdict in common.StreamGuard.REJECT:

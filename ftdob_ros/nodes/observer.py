@@ -21,6 +21,7 @@ from ftdob_ros import topics
 from ftdob_ros.core import params as P
 from ftdob_ros.core.simulator import observe
 from ftdob_ros.core.simulator import state_estimate
+from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import common
@@ -70,7 +71,7 @@ class ObserverNode(common.GraphNode):
         if values is None:
             return self.reject(topics.JOINT_STATES, kind, why)
         y, u = values[:2], values[2]
-        stamp = common.stamp_ns(msg)
+        stamp = header_ns(msg)
         now = None if self.lockstep else self.get_clock().now().nanoseconds
         verdict, why = self.guard.check(stamp, now_ns=now)
         if verdict in common.StreamGuard.REJECT:

@@ -30,6 +30,7 @@ from ftdob_ros.core import params as P
 from ftdob_ros.core.metrics import percentile
 from ftdob_ros.core.simulator import actuate
 from ftdob_ros.core.simulator import measure
+from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import common
@@ -147,7 +148,7 @@ class PlantNode(common.GraphNode):
         if values is None:
             return self.reject(topics.JOINT_COMMANDS, kind, why)
         u = values[0]
-        stamp = common.stamp_ns(msg)
+        stamp = header_ns(msg)
         now = common.now_steady_ns()
         sent = self._published_at.pop(stamp, None)
         if sent is not None:
