@@ -36,18 +36,31 @@ def sim_series(scenario, observer, duration):
     return get_scenario(scenario).simulate(observer, duration=duration)
 
 
-def assert_same_trajectories(run, sim):
-    """Graph run (RunSeries of a bag) equals ftdob sim to the last bit, sample by sample."""
-    assert run.t_ns.tolist() == sim.t_ns.tolist()
-    pairs = {'position': (run.position, sim.y[:, 0]), 'velocity': (run.velocity, sim.y[:, 1]),
-             'u': (run.u, sim.u_cmd), 'd': (run.d, sim.d), 'd_hat': (run.d_hat, sim.d_hat),
-             'x1d': (run.x1d, sim.ref[:, 0])}
+FIELDS = ('position', 'velocity', 'u', 'd', 'd_hat', 'x1d')
+
+
+def _assert_equal_pairs(pairs, left, right):
     for name, (a, b) in pairs.items():
-        assert a is not None, f'{name} missing from the bag'
+        assert a is not None and b is not None, f'{name} missing'
         if not np.array_equal(a, b):
             bad = np.flatnonzero(a != b)
             raise AssertionError(f'{name} differs at {bad.size} samples, first k = {bad[0]}: '
-                                 f'{a[bad[0]]!r} (graph) != {b[bad[0]]!r} (sim)')
+                                 f'{a[bad[0]]!r} ({left}) != {b[bad[0]]!r} ({right})')
+
+
+def assert_same_trajectories(run, sim):
+    """Graph run (RunSeries of a bag) equals ftdob sim to the last bit, sample by sample."""
+    assert run.t_ns.tolist() == sim.t_ns.tolist()
+    sim_fields = (sim.y[:, 0], sim.y[:, 1], sim.u_cmd, sim.d, sim.d_hat, sim.ref[:, 0])
+    _assert_equal_pairs({name: (getattr(run, name), v) for name, v in zip(FIELDS, sim_fields)},
+                        'graph', 'sim')
+
+
+def assert_same_runs(a, b):
+    """Two graph runs (RunSeries of bags) are identical to the last bit."""
+    assert a.t_ns.tolist() == b.t_ns.tolist()
+    _assert_equal_pairs({name: (getattr(a, name), getattr(b, name)) for name in FIELDS},
+                        'first run', 'second run')
 
 
 class Graph:

@@ -5,6 +5,7 @@ Graph tests: the real node processes (the executables `ros2 run` starts), wired 
 import numpy as np
 import pytest
 
+from graph_helpers import assert_same_runs
 from graph_helpers import assert_same_trajectories
 from graph_helpers import run_graph
 from graph_helpers import sim_series
@@ -22,8 +23,7 @@ def test_lockstep_graph_equals_ftdob_sim(tmp_path, domain_id, observer):
 def test_two_lockstep_runs_are_identical(tmp_path, domain_id):
     _, a = run_graph(tmp_path, domain_id, observer='eso', duration=0.8, name='a')
     _, b = run_graph(tmp_path, domain_id, observer='eso', duration=0.8, name='b')
-    for field in ('t_ns', 'position', 'velocity', 'u', 'd', 'd_hat', 'x1d'):
-        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert_same_runs(a, b)
 
 
 def test_paper_simulation_config_in_lockstep_equals_sim(tmp_path, domain_id):

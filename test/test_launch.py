@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from ftdob_ros import topics
 from ftdob_ros.graph import bringup
 from ftdob_ros.graph import config
 
@@ -25,14 +24,16 @@ def load_launch_module():
     return module
 
 
+# the contract (DESIGN.md): every node once in start order, the recorder first and only if
+# recording, the plant last (it starts the run once the others listen)
+START_ORDER = ['recorder', 'reference', 'observer', 'controller', 'plant']
+
+
 @pytest.mark.parametrize('record', [False, True])
 def test_node_names_are_the_nodes_bringup_starts(record):
-    module = load_launch_module()
-    names = module.node_names(record)
-    assert names == bringup.node_names(record)
-    # the contract: every node of DESIGN.md once, the recorder first and only if recording
-    assert sorted(names) == sorted(n for n in topics.NODES if record or n != 'recorder')
-    assert names[-1] == 'plant' and (names[0] == 'recorder') == record
+    expected = START_ORDER if record else START_ORDER[1:]
+    assert load_launch_module().node_names(record) == expected
+    assert bringup.node_names(record) == expected
 
 
 def test_default_params_file_is_dc_motor():
@@ -56,11 +57,15 @@ def test_overrides_give_the_parameters_bringup_runs_with(tmp_path):
         got.update({k: v for k, v in overrides[name].items() if k != 'use_sim_time'})
         assert got == expected[name], name
         assert overrides[name]['use_sim_time'] is False
+    # (both sides go through graph_params: its numbers checked on their own too)
+    assert overrides['plant']['start_subscribers'] == 3   # observer, controller, recorder
+    assert overrides['recorder']['output'] == str(bag)
     # nothing given: only what bringup always sets
     plain = module.node_overrides(PARAMS_FILE)
     start = bringup.graph_params(config.load_params_file(PARAMS_FILE))['plant']
     assert plain == {'reference': {}, 'observer': {}, 'controller': {},
                      'plant': {'start_subscribers': start['start_subscribers']}}
+    assert start['start_subscribers'] == 2                   # observer, controller
 
 
 def test_set_values_get_the_declared_type():
@@ -106,7 +111,7 @@ def test_launch_description_nodes(tmp_path, monkeypatch, record):
         actions += entity.execute(context) or []
     nodes = [a for a in actions if isinstance(a, Node)]
     assert len(nodes) == len(actions)
-    expected = [n for n in topics.NODES if record or n != 'recorder']
+    expected = START_ORDER if record else START_ORDER[1:]
     assert [n.node_executable for n in nodes] == expected
     assert all(n.node_package == 'ftdob_ros' for n in nodes)
     names = []

@@ -1,9 +1,9 @@
 """Lockstep is deterministic under load: both cores busy, the same bits come out."""
 
-import numpy as np
 import pytest
 
 from ftdob_ros.graph.launcher import busy_processes
+from graph_helpers import assert_same_runs
 from graph_helpers import run_graph
 
 pytestmark = pytest.mark.graph
@@ -19,5 +19,4 @@ def test_lockstep_under_load_is_bit_identical(tmp_path, domain_id):
         for h in hogs:
             h.kill()
             h.wait()
-    for field in ('t_ns', 'position', 'velocity', 'u', 'd', 'd_hat', 'x1d'):
-        assert np.array_equal(getattr(quiet, field), getattr(loaded, field)), field
+    assert_same_runs(quiet, loaded)

@@ -118,9 +118,7 @@ def test_bumpless_reset_outputs_the_given_estimate(kind):
     after = obs.update((1.0 - 4e-3, -4.0), 0.0, 1e-3)
     if kind == 'none':
         assert after == 0.0
-    elif kind == 'ftdob_sign':
-        assert abs(after - 25.0) < obs.r1 * 4e-3 + 2 * obs.r2  # at most one switching step
-    else:
+    else:  # (ftdob_sign too: d0 = 25 > r2, off its sliding set the step is as smooth)
         assert abs(after - 25.0) < 2.0
 
 

@@ -32,6 +32,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter import parameter_value_to_python
 
 from ftdob_ros.core import params as P
+from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes.controller import ControllerNode
 from ftdob_ros.nodes.observer import ObserverNode
 
@@ -221,7 +222,7 @@ def observer_view(node):
 
 def expected_observer_view(values):
     o = P.build_observer(values)
-    return (o.kind, o.gains(), o.model.params(), int(values['reset_gap_s'] * 1e9))
+    return (o.kind, o.gains(), o.model.params(), to_ns(values['reset_gap_s']))
 
 
 def controller_view(node):

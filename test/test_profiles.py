@@ -22,16 +22,27 @@ def test_sine_step_chirp_constant_values():
     assert pr.Constant(4.5)(123.0) == 4.5
 
 
-@pytest.mark.parametrize('t_mid, f_expected', [(0.5, 1.5), (1.0, 2.0), (2.0, 3.0)])
-def test_chirp_sweeps_its_frequency_linearly(t_mid, f_expected):
-    """Instantaneous frequency f0 + (f1 - f0) t / T, from the spacing of zero crossings."""
-    ch = pr.Chirp(1.0, 1.0, 3.0, 2.0)
+@pytest.mark.parametrize('t_mid', [0.5, 1.0, 2.0])
+def test_chirp_sweeps_its_frequency_linearly(t_mid):
+    """
+    Instantaneous frequency f0 + (f1 - f0) t / T. Between two consecutive up-crossings a,
+    b of a linear chirp the phase grows by 2 pi, so 1 / (b - a) is exactly the frequency at
+    (a + b) / 2; the crossings are found on a 1e-5 s grid.
+    """
+    ch = pr.Chirp(1.0, 1.0, 3.0, 2.0, phase=0.4)
     t = np.arange(t_mid - 0.6, t_mid + 0.6, 1e-5)
     v = ch(t)
     up = t[1:][(v[:-1] < 0.0) & (v[1:] >= 0.0)]
-    k = int(np.argmin(np.abs(up - t_mid)))
-    period = up[k + 1] - up[k] if up[k] <= t_mid else up[k] - up[k - 1]
-    assert 1.0 / period == pytest.approx(f_expected, rel=0.15)
+    k = int(np.searchsorted(up, t_mid))
+    a, b = up[k - 1], up[k]
+    assert 1.0 / (b - a) == pytest.approx(1.0 + (3.0 - 1.0) * (a + b) / 2 / 2.0, rel=1e-3)
+
+
+def test_chirp_values():
+    ch = pr.Chirp(2.0, 1.0, 3.0, 2.0, phase=0.3, offset=1.0)
+    assert ch(0.0) == pytest.approx(1.0 + 2.0 * np.sin(0.3), abs=1e-15)
+    # phi(0.5) = 2 pi (1 * 0.5 + 0.5 * 1 * 0.25) + 0.3
+    assert ch(0.5) == pytest.approx(1.0 + 2.0 * np.sin(2 * np.pi * 0.625 + 0.3), abs=1e-12)
 
 
 def test_noise_is_seeded_band_limited_and_scaled():

@@ -59,9 +59,11 @@ def finite(*vals) -> bool:
     return all(math.isfinite(float(v)) for v in vals)
 
 
-def assert_finite_observer(obs, d_hat):
-    assert finite(d_hat), (obs, d_hat)
-    assert d_hat == obs.estimate
+def assert_finite_observer(obs, d_hat=None):
+    """Finite state and estimate; ``d_hat`` (what update returned) is the estimate."""
+    if d_hat is not None:
+        assert finite(d_hat), (obs, d_hat)
+        assert d_hat == obs.estimate
     assert finite(obs.estimate)
     assert np.isfinite(obs.state).all(), (obs, obs.state)
     if obs.state_estimate is not None:
@@ -98,7 +100,7 @@ def test_observer_finite_across_resets(spec, seq, resets, data):
         if i in pending:
             rx, rd = pending[i]
             obs.reset(rx, rd)
-            assert_finite_observer(obs, obs.estimate)
+            assert_finite_observer(obs)
         assert_finite_observer(obs, obs.update(x, u, dt))
 
 
@@ -112,7 +114,7 @@ def test_reset_is_bumpless(spec, seq, x, d_hat):
         obs.update(xs, u, dt)
     obs.reset(x, d_hat)
     assert obs.estimate == d_hat
-    assert_finite_observer(obs, obs.estimate)
+    assert_finite_observer(obs)
     out = output_at(obs, x)
     if obs.kind == 'ftdob_sign' and abs(d_hat) <= obs.r2:
         assert out is None  # x~ = 0: the set-valued sign covers [-r2, r2]  (4)
