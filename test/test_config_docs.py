@@ -64,3 +64,8 @@ def test_invalid_config_is_refused_with_the_name(tmp_path):
                    '    observer_type: kalman\n')
     with pytest.raises(config.ConfigError, match='observer_type'):
         config.load_params_file(bad)
+    # what the nodes would refuse at start (ros2 launch hands them the file as it is)
+    bad.write_text('plant:\n  ros__parameters:\n    rate_hz: 500\nobserver:\n'
+                   '  ros__parameters: {}\n')
+    with pytest.raises(config.ConfigError, match=r'rate_hz must be a float \(write 500.0'):
+        config.load_params_file(bad)

@@ -210,11 +210,13 @@ def spec_map(node: str) -> dict:
     return {s.name: s for s in SPECS[node]}
 
 
-def check_types(node: str, params: dict) -> dict:
+def check_types(node: str, params: dict, *, as_rclpy: bool = False) -> dict:
     """
     Complete ``params`` with defaults and check names, types, ranges and choices.
 
-    Returns the completed dict. Ints are accepted for float parameters (converted).
+    Returns the completed dict. Ints are accepted for float parameters (converted), unless
+    ``as_rclpy``: a params file goes to the nodes verbatim (``ros2 run --params-file``,
+    ``ros2 launch``), and rclpy refuses an integer for a double parameter.
 
     Raises
     ------
@@ -231,8 +233,14 @@ def check_types(node: str, params: dict) -> dict:
         spec = specs[name]
         kind = type(spec.default)
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            if as_rclpy:
+                raise ValueError(f'{name} must be a float (write {value}.0: rclpy refuses an '
+                                 f'integer for a double parameter)')
             value = float(value)
         if kind is int and isinstance(value, float) and value.is_integer():
+            if as_rclpy:
+                raise ValueError(f'{name} must be an integer (write {int(value)}: rclpy '
+                                 f'refuses a double for an integer parameter)')
             value = int(value)
         if kind is list:
             if not isinstance(value, (list, tuple)) or not all(isinstance(v, str)

@@ -78,7 +78,7 @@ def load_params_file(path) -> dict:
                       or k == 'use_sim_time'}
             merged.update(nodes.get(name, {}))
             try:
-                P.check_types(name, merged)
+                P.check_types(name, merged, as_rclpy=True)
             except ValueError as err:
                 raise ConfigError(f'{path}: node {name}: {err}') from err
             out[name] = {k: v for k, v in merged.items() if k != 'use_sim_time'}
