@@ -105,11 +105,7 @@ class ParameterSet:
                 self.refused += 1
                 return SetParametersResult(successful=False,
                                            reason=f'{p.name} is read-only (set it at start)')
-            value = p.value
-            kind = type(spec.default)
-            if kind is float and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
-            candidate[p.name] = value
+            candidate[p.name] = p.value  # (its type: rclpy refuses another before this runs)
         try:
             P.BUILDERS[self.kind](candidate)
         except (ValueError, TypeError) as err:
@@ -121,10 +117,7 @@ class ParameterSet:
         changed = []
         for p in parameters:
             if p.name in self.specs:
-                value = p.value
-                if type(self.specs[p.name].default) is float and isinstance(value, int):
-                    value = float(value)
-                self.values[p.name] = value
+                self.values[p.name] = p.value
                 changed.append(p.name)
         if changed and self.on_applied is not None:
             self.on_applied(changed)
