@@ -309,9 +309,11 @@ def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, coll
     names = node_names('recorder' in node_params)
     flag, old = _interrupted()
     context = Context()
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    # the domain goes to this context only (in os.environ it would become every later
+    # bringup's domain in this process: private_domain_id prefers $ROS_DOMAIN_ID)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    rclpy.init(context=context, domain_id=domain,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     from rclpy.task import Future
 
     from ftdob_ros.nodes.common import make_executor
@@ -418,14 +420,13 @@ def _run_composed(node_params, params_path, domain, say, quiet, timeout_s, colle
 
     classes = {'recorder': RecorderNode, 'reference': ReferenceNode, 'observer': ObserverNode,
                'controller': ControllerNode, 'plant': PlantNode}
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'   # (the domain: as above)
     flag, old = _interrupted()
     context = Context()
     # the nodes log on this process's console: --quiet keeps their warnings and errors only
     args = ['--ros-args', '--params-file', str(params_path)] + \
         (['--log-level', 'warn'] if quiet else [])
-    rclpy.init(args=args, context=context,
+    rclpy.init(args=args, context=context, domain_id=domain,
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     nodes = {}
     codes = {}
