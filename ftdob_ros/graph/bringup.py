@@ -216,6 +216,9 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
     lockstep = bool(node_params['plant'].get('lockstep', False))
     if lockstep and stats and stats.get('steps_per_s'):
         lines.append(f'rate achieved: {stats["steps_per_s"]:.0f} steps/s (lockstep)')
+    elif lockstep and samples:  # stopped before completion: the plant did not time it
+        lines.append(f'rate achieved: {samples / wall_s:.0f} steps/s of wall time with the '
+                     f'start-up (lockstep, stopped early)')
     elif samples:
         lines.append(f'rate achieved: {samples / wall_s:.0f} samples/s of wall time '
                      f'(plant at {node_params["plant"].get("rate_hz", 1000.0):g} Hz)')
@@ -301,104 +304,136 @@ def _interrupted():
     return flag, old
 
 
+class _Session:
+    """
+    One rclpy context on ``domain`` with bringup's Monitor on an executor; SIGINT/SIGTERM
+    set ``flag`` meanwhile (main thread). Both ways of running the graph use it.
+    """
+
+    def __init__(self, domain, say, *, collect, args=None):
+        self.domain, self.say, self.collect, self.args = domain, say, collect, args
+
+    def __enter__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.task import Future
+
+        from ftdob_ros.nodes.common import make_executor
+        # the domain goes to this context only (in os.environ it would become every later
+        # bringup's domain in this process: private_domain_id prefers $ROS_DOMAIN_ID)
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.flag, self._old = _interrupted()
+        self.context = Context()
+        rclpy.init(args=self.args, context=self.context, domain_id=self.domain,
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.monitor = Monitor(self.context, collect=self.collect, say=self.say)
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.monitor.node)
+        self._never = Future()
+        return self
+
+    def __exit__(self, *exc):
+        import rclpy
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self.monitor.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def spin(self, timeout_s=0.05):
+        self.executor.spin_until_future_complete(self._never, timeout_sec=timeout_s)
+
+    def wait(self, timeout_s, dead=lambda: []):
+        """
+        Spin until the plant reports completion, an interrupt, a node in ``dead()`` or the
+        timeout; returns 'complete', 'interrupted', 'dead' or 'timeout' and the wall time.
+        """
+        t_start = time.monotonic()
+        while True:
+            self.spin()
+            if self.flag:
+                self.say('bringup: interrupted, stopping the graph')
+                outcome = 'interrupted'
+            elif self.monitor.complete:
+                self.say(f'bringup: plant reports {self.monitor.complete}')
+                outcome = 'complete'
+            elif dead():
+                outcome = 'dead'
+            elif timeout_s is not None and time.monotonic() - t_start > timeout_s:
+                self.say(f'bringup: no completion within {timeout_s:g} s, stopping')
+                outcome = 'timeout'
+            else:
+                continue
+            return outcome, time.monotonic() - t_start
+
+
 def _run_processes(node_params, params_path, domain, say, quiet, timeout_s, collect):
-    import rclpy
-    from rclpy.context import Context
-
     env = launcher.graph_env(domain)
-    names = node_names('recorder' in node_params)
-    flag, old = _interrupted()
-    context = Context()
-    # the domain goes to this context only (in os.environ it would become every later
-    # bringup's domain in this process: private_domain_id prefers $ROS_DOMAIN_ID)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    rclpy.init(context=context, domain_id=domain,
-               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    from rclpy.task import Future
-
-    from ftdob_ros.nodes.common import make_executor
-    monitor = Monitor(context, collect=collect, say=say)
-    executor = make_executor(context)
-    executor.add_node(monitor.node)
-    never = Future()
     procs = {}
     codes = {}
     failed = []
-    try:
-        for name in names:
-            if name == 'plant' and 'recorder' in procs:
-                _wait_for_recorder(monitor, executor, never, procs, say)
-            procs[name] = launcher.NodeProcess(
-                name, ['--ros-args', '--params-file', str(params_path)], env,
-                relay=None if quiet else say)
-        t_start = time.monotonic()
-        while True:
-            executor.spin_until_future_complete(never, timeout_sec=0.05)
-            if flag:
-                say('bringup: interrupted, stopping the graph')
-                break
-            if monitor.complete:
-                say(f'bringup: plant reports {monitor.complete}')
-                break
-            dead = [n for n, p in procs.items() if not p.running]
-            if dead:
-                for n in dead:
-                    codes[n] = procs[n].proc.returncode
-                    failed.append(n)
-                    say(f'bringup: node {n} exited early with code {codes[n]}')
-                break
-            if timeout_s is not None and time.monotonic() - t_start > timeout_s:
-                say(f'bringup: no completion within {timeout_s:g} s, stopping')
+
+    def dead():
+        gone = [n for n, p in procs.items() if not p.running]
+        for n in gone:
+            codes[n] = procs[n].proc.returncode
+            failed.append(n)
+            say(f'bringup: node {n} exited early with code {codes[n]}')
+        return gone
+
+    with _Session(domain, say, collect=collect) as session:
+        try:
+            for name in node_names('recorder' in node_params):
+                if name == 'plant' and 'recorder' in procs:
+                    _wait_for_recorder(session, procs, say)
+                procs[name] = launcher.NodeProcess(
+                    name, ['--ros-args', '--params-file', str(params_path)], env,
+                    relay=None if quiet else say)
+            outcome, wall = session.wait(timeout_s, dead)
+            if outcome == 'timeout':
                 failed.append('timeout')
-                break
-        wall = time.monotonic() - t_start
-        if 'recorder' in procs and monitor.complete:
-            time.sleep(0.5)  # the last samples reach the recorder
-        # stop: the graph first, the recorder last so it sees everything
-        for n in [n for n in STOP_ORDER if n in procs]:
-            p = procs[n]
-            if p.running:
-                p.interrupt()
-                code = p.wait(15.0)
-                if code is None:
-                    say(f'bringup: node {n} did not stop on SIGINT within 15 s: killed')
+            if 'recorder' in procs and outcome == 'complete':
+                time.sleep(0.5)  # the last samples reach the recorder
+            # stop: the graph first, the recorder last so it sees everything
+            for n in [n for n in STOP_ORDER if n in procs]:
+                p = procs[n]
+                if p.running:
+                    p.interrupt()
+                    code = p.wait(15.0)
+                    if code is None:
+                        say(f'bringup: node {n} did not stop on SIGINT within 15 s: killed')
+                        p.kill()
+                        failed.append(n)
+                        code = p.proc.returncode
+                    codes.setdefault(n, code)
+                else:
+                    codes.setdefault(n, p.proc.returncode)
+                session.spin(0.01)  # drain the monitor while nodes stop
+        finally:
+            for p in procs.values():
+                if p.running:
                     p.kill()
-                    failed.append(n)
-                    code = p.proc.returncode
-                codes.setdefault(n, code)
-            else:
-                codes.setdefault(n, p.proc.returncode)
-            # drain the monitor while nodes stop
-            executor.spin_until_future_complete(never, timeout_sec=0.01)
-    finally:
-        for p in procs.values():
-            if p.running:
-                p.kill()
-        for s, h in old.items():
-            signal.signal(s, h)
-        monitor.node.destroy_node()
-        rclpy.try_shutdown(context=context)
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     code = 0 if not bad and not failed else 1
     if bad:
         say('bringup: nodes that failed: ' + ', '.join(f'{n} (exit {c})' for n, c in bad.items()))
-    return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': monitor,
+    return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': session.monitor,
             'failed': failed}
 
 
 PLANT_TOPICS = {topics.JOINT_STATES, topics.TRUE_DISTURBANCE, topics.CLOCK}
 
 
-def _wait_for_recorder(monitor, executor, never, procs, say, timeout_s=30.0):
+def _wait_for_recorder(session, procs, say, timeout_s=30.0):
     """
     Before the plant starts: wait until the recorder is subscribed to every topic whose
     publisher is already up (DDS discovery on a loaded host can take seconds), so that it
     records the run from its first sample.
     """
     t0 = time.monotonic()
+    waiting = None
     while time.monotonic() - t0 < timeout_s:
-        executor.spin_until_future_complete(never, timeout_sec=0.05)
-        waiting = monitor.recorder_waiting
+        session.spin()
+        waiting = session.monitor.recorder_waiting
         if waiting is not None and waiting <= PLANT_TOPICS:
             return
         if not procs['recorder'].running:
@@ -408,10 +443,6 @@ def _wait_for_recorder(monitor, executor, never, procs, say, timeout_s=30.0):
 
 
 def _run_composed(node_params, params_path, domain, say, quiet, timeout_s, collect):
-    import rclpy
-    from rclpy.context import Context
-
-    from ftdob_ros.nodes import common
     from ftdob_ros.nodes.controller import ControllerNode
     from ftdob_ros.nodes.observer import ObserverNode
     from ftdob_ros.nodes.plant import PlantNode
@@ -420,37 +451,21 @@ def _run_composed(node_params, params_path, domain, say, quiet, timeout_s, colle
 
     classes = {'recorder': RecorderNode, 'reference': ReferenceNode, 'observer': ObserverNode,
                'controller': ControllerNode, 'plant': PlantNode}
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'   # (the domain: as above)
-    flag, old = _interrupted()
-    context = Context()
     # the nodes log on this process's console: --quiet keeps their warnings and errors only
     args = ['--ros-args', '--params-file', str(params_path)] + \
         (['--log-level', 'warn'] if quiet else [])
-    rclpy.init(args=args, context=context, domain_id=domain,
-               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     nodes = {}
     codes = {}
     failed = []
-    try:
-        monitor = Monitor(context, collect=collect, say=say)
-        executor = common.make_executor(context)
-        executor.add_node(monitor.node)
+    with _Session(domain, say, collect=collect, args=args) as session:
         for name in node_names('recorder' in node_params):
-            nodes[name] = classes[name](context=context)
-            executor.add_node(nodes[name])
-        t_start = time.monotonic()
-        from rclpy.task import Future
-        never = Future()
-        while not flag and not monitor.complete:
-            executor.spin_until_future_complete(never, timeout_sec=0.05)
-            if timeout_s is not None and time.monotonic() - t_start > timeout_s:
-                failed.append('timeout')
-                break
-        wall = time.monotonic() - t_start
-        if monitor.complete:
-            say(f'bringup: plant reports {monitor.complete}')
+            nodes[name] = classes[name](context=session.context)
+            session.executor.add_node(nodes[name])
+        outcome, wall = session.wait(timeout_s)
+        if outcome == 'timeout':
+            failed.append('timeout')
         for _ in range(5):
-            executor.spin_once(timeout_sec=0.02)
+            session.executor.spin_once(timeout_sec=0.02)
         for name in [n for n in STOP_ORDER if n in nodes]:
             try:
                 nodes[name].shutdown()
@@ -459,12 +474,9 @@ def _run_composed(node_params, params_path, domain, say, quiet, timeout_s, colle
                 say(f'bringup: {name} failed to shut down: {err}')
                 codes[name] = 1
             nodes[name].destroy_node()
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        rclpy.try_shutdown(context=context)
     code = 0 if all(c == 0 for c in codes.values()) and not failed else 1
-    return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': monitor, 'failed': failed}
+    return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': session.monitor,
+            'failed': failed}
 
 
 def main_bringup(args) -> int:
