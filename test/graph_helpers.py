@@ -135,3 +135,47 @@ class Graph:
             else:
                 codes[name] = p.proc.returncode
         return codes
+
+
+class ProbeNode:
+    """
+    A test-side node in its own context, with its own executor that the test spins
+    (``spin_until``, ``spin_for``). The domain is the test's ROS_DOMAIN_ID (the fixture
+    sets it in the environment).
+    """
+
+    def __init__(self, name):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.context = Context()
+        rclpy.init(context=self.context, args=[])
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, deadline_s: float, step_s: float = 0.05) -> bool:
+        """Spin until ``predicate()`` is true (True) or the deadline passed (False)."""
+        end = time.monotonic() + deadline_s
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=step_s)
+        return predicate()
+
+    def spin_for(self, seconds: float, check=None, step_s: float = 0.02):
+        """Spin for ``seconds``, calling ``check()`` (which may assert) between spins."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=step_s)
+            if check is not None:
+                check()
+
+    def close(self):
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

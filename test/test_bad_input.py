@@ -1,16 +1,11 @@
 """Every kind of bad message published into a running graph: rejected, counted, survived."""
 
 import math
-import time
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -20,6 +15,7 @@ from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.nodes import qos
 from graph_helpers import Graph
+from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
 
@@ -42,11 +38,8 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
                              duration=0.0, sets=['plant.rate_hz=500.0'])
     g = Graph(tmp_path, domain_id, params)
     g.start_all()
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node('bad_input_test', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    probe = ProbeNode('bad_input_test')
+    node = probe.node
     status = {}
 
     def on_diag(msg):
@@ -59,12 +52,12 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     pub_ref = node.create_publisher(JointTrajectory, '/reference', qos.DATA_PUB)
     pub_est = node.create_publisher(AccelStamped, '/disturbance_estimate', qos.DATA_PUB)
 
+    def alive():
+        for name, p in g.procs.items():
+            assert p.running, f'{name} died:\n' + '\n'.join(g.log(name)[-15:])
+
     def spin_for(seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.02)
-            for name, p in g.procs.items():
-                assert p.running, f'{name} died:\n' + '\n'.join(g.log(name)[-15:])
+        probe.spin_for(seconds, check=alive)
 
     try:
         spin_for(5.0)
@@ -104,8 +97,7 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
             spin_for(0.1)
         spin_for(3.0)       # diagnostics at 1 Hz carry the counts
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        probe.close()
         codes = g.stop_all()
     assert all(c == 0 for c in codes.values()), codes
     for name in ('observer', 'controller', 'plant'):

@@ -10,11 +10,11 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
 from ftdob_ros import topics
+from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
 
@@ -156,43 +156,21 @@ def test_installed_ftdob_cli_runs(install, tmp_path):
     assert 'bringup' in proc.stdout
 
 
-class DiagnosticsProbe:
+class DiagnosticsProbe(ProbeNode):
     """A test-side node in its own context that collects the status names on /diagnostics."""
 
     def __init__(self):
         from diagnostic_msgs.msg import DiagnosticArray
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
 
         from ftdob_ros.nodes import qos
 
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('colcon_test_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('colcon_test_probe')
         self.names = set()
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
                                       qos.DIAGNOSTICS)
 
     def _on_diag(self, msg):
         self.names.update(status.name for status in msg.status)
-
-    def spin_until(self, predicate, deadline_s: float) -> bool:
-        end = time.monotonic() + deadline_s
-        while time.monotonic() < end:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.1)
-        return predicate()
-
-    def close(self):
-        import rclpy
-
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture

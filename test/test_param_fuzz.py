@@ -35,6 +35,7 @@ from ftdob_ros.core import params as P
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes.controller import ControllerNode
 from ftdob_ros.nodes.observer import ObserverNode
+from graph_helpers import ProbeNode
 
 TIMEOUT_S = 10.0
 PROFILE = settings(max_examples=100, derandomize=True, database=None, deadline=None,
@@ -160,11 +161,8 @@ class ServiceHarness:
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
-        self.client_ctx = Context()
-        rclpy.init(context=self.client_ctx, args=[])
-        self.client = rclpy.create_node('param_fuzz_client', context=self.client_ctx)
-        self.client_executor = SingleThreadedExecutor(context=self.client_ctx)
-        self.client_executor.add_node(self.client)
+        self.probe = ProbeNode('param_fuzz_client')
+        self.client = self.probe.node
         name = self.node.get_fully_qualified_name()
         self.set_cli = self.client.create_client(SetParameters, f'{name}/set_parameters')
         self.get_cli = self.client.create_client(GetParameters, f'{name}/get_parameters')
@@ -173,7 +171,7 @@ class ServiceHarness:
 
     def call(self, cli, request):
         future = cli.call_async(request)
-        self.client_executor.spin_until_future_complete(future, timeout_sec=TIMEOUT_S)
+        self.probe.executor.spin_until_future_complete(future, timeout_sec=TIMEOUT_S)
         assert future.done(), f'no answer from {cli.srv_name} within {TIMEOUT_S} s'
         return future.result()
 
@@ -188,12 +186,10 @@ class ServiceHarness:
 
     def close(self):
         self.executor.shutdown(timeout_sec=TIMEOUT_S)
-        self.client_executor.shutdown(timeout_sec=TIMEOUT_S)
         for cli in (self.set_cli, self.get_cli):
             self.client.destroy_client(cli)
-        self.client.destroy_node()
+        self.probe.close()
         self.node.destroy_node()
-        rclpy.try_shutdown(context=self.client_ctx)
         rclpy.try_shutdown(context=self.ctx)
         self.thread.join(timeout=TIMEOUT_S)
         assert not self.thread.is_alive()

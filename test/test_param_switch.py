@@ -4,15 +4,10 @@ Switching observer_type through the parameter service while the graph runs, as
 """
 
 import threading
-import time
 
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -21,21 +16,18 @@ from ftdob_ros.bag.reader import read_run
 from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.graph.bringup import bringup
+from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
 
 SWITCHES = [(1.5, 'eso'), (3.0, 'ldob'), (4.5, 'ftdob_sign'), (6.0, 'ftdob')]
 
 
-class Client:
+class Client(ProbeNode):
     """A test-side node: /clock follower and parameter client of /observer."""
 
     def __init__(self):
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = Node('switch_test', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('switch_test')
         self.clock_ns = -1
         self.node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(depth=10))
         self.cli = self.node.create_client(SetParameters, '/observer/set_parameters')
@@ -44,10 +36,8 @@ class Client:
         self.clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
 
     def wait_clock(self, t_s, deadline_s=60.0):
-        end = time.monotonic() + deadline_s
-        while self.clock_ns < t_s * 1e9:
-            assert time.monotonic() < end, f'sim time did not reach {t_s} s'
-            self.executor.spin_once(timeout_sec=0.05)
+        assert self.spin_until(lambda: self.clock_ns >= t_s * 1e9, deadline_s), \
+            f'sim time did not reach {t_s} s'
 
     def set(self, name, value, deadline_s=10.0):
         assert self.cli.wait_for_service(timeout_sec=deadline_s)
@@ -57,10 +47,6 @@ class Client:
         assert fut.done(), 'no answer from /observer/set_parameters'
         result = fut.result().results[0]
         return result.successful, result.reason
-
-    def close(self):
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def test_observer_switch_is_bumpless_and_invalid_values_are_refused(tmp_path, domain_id):

@@ -4,14 +4,8 @@ The graph's QoS as a driver meets it: the observer hears a best-effort (SensorDa
 (a recorder gets every sample, the first ones too).
 """
 
-import time
-
 import pytest
-import rclpy
 from geometry_msgs.msg import AccelStamped
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos import ReliabilityPolicy
@@ -22,6 +16,7 @@ from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.nodes import common
 from graph_helpers import Graph
+from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
 
@@ -31,19 +26,14 @@ def test_observer_hears_a_best_effort_driver(tmp_path, domain_id):
                              duration=0.0)
     g = Graph(tmp_path, domain_id, params, record=False)
     g.start('observer')
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    node = Node('qos_test_driver', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    probe = ProbeNode('qos_test_driver')
+    node = probe.node
     stamps = []
     node.create_subscription(AccelStamped, '/disturbance_estimate',
                              lambda m: stamps.append(header_ns(m)), 10)
     pub = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
     try:
-        end = time.monotonic() + 20.0
-        while time.monotonic() < end and not pub.get_subscription_count():
-            ex.spin_once(timeout_sec=0.05)
+        probe.spin_until(pub.get_subscription_count, 20.0)
         subs = node.get_subscriptions_info_by_topic('/joint_states')
         assert [s.qos_profile.reliability for s in subs] == [ReliabilityPolicy.BEST_EFFORT]
         sent = []
@@ -54,10 +44,8 @@ def test_observer_hears_a_best_effort_driver(tmp_path, domain_id):
             common.set_stamp(msg.header, stamp)
             pub.publish(msg)
             sent.append(stamp)
-            ex.spin_once(timeout_sec=0.01)
-        end = time.monotonic() + 2.0
-        while time.monotonic() < end and len(stamps) < len(sent):
-            ex.spin_once(timeout_sec=0.05)
+            probe.executor.spin_once(timeout_sec=0.01)
+        probe.spin_until(lambda: len(stamps) >= len(sent), 2.0)
         assert len(stamps) > 0.9 * len(sent), \
             f'{len(stamps)} estimates for {len(sent)} states:\n' + '\n'.join(g.log('observer'))
         assert set(stamps) <= set(sent)   # each estimate carries the stamp of its state
@@ -65,7 +53,6 @@ def test_observer_hears_a_best_effort_driver(tmp_path, domain_id):
         assert [(p.qos_profile.reliability, p.qos_profile.durability) for p in offered] == \
             [(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)]
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        probe.close()
         codes = g.stop_all()
     assert codes == {'observer': 0}
