@@ -73,14 +73,15 @@ def test_report_shows_the_host_floor():
 def test_report_of_some_sections_and_missing_figures():
     """--only realtime, and a loaded run without Table 1 (too short): no crash, 'n/a'."""
     figures = {'lockstep': {}, 'runs': {}, 'host': {}, 'tracking': {},
-               'realtime': {'500': {'late_fraction': 0.0, 'latency_p50_ms': None,
-                                    'latency_p99_ms': None}},
+               'realtime': {'500': {'late_fraction': 0.0, 'late_after_late_tick_fraction': None,
+                                    'latency_p50_ms': None, 'latency_p99_ms': None}},
                'realtime_loaded': {'busy_processes': 2, '1000': {
                    'late_fraction': None, 'latency_p50_ms': 1.0, 'latency_p99_ms': 2.0,
                    'me': None}}}
     text = report(figures)
     assert 'lockstep' not in text and 'host floor' not in text and 'Me (last' not in text
-    assert 'realtime  500 Hz      : late 0.00 %, latency p50 n/a' in text
+    assert 'realtime  500 Hz      : late 0.00 % (n/a right after' in text
+    assert 'latency p50 n/a' in text
     assert '2 busy processes: late n/a, Me n/a' in text
 
 

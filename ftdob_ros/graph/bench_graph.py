@@ -4,8 +4,10 @@
 - lockstep: steps per second of the dc_motor scenario through the four node processes,
   and the same nodes composed in one process;
 - realtime at 1000 Hz and 500 Hz: the fraction of samples whose command had not arrived
-  when the next sample was due (late), and the latency from publishing a state to
-  receiving its command at the plant (p50, p99);
+  when the next sample was due (late), the part of those that came right after a plant
+  tick which itself woke more than half a period late (the plant's own timer, as the host
+  floor counts), and the latency from publishing a state to receiving its command at the
+  plant (p50, p99);
 - tracking: Me of a realtime run against the lockstep one (10 s each);
 - host: the floor this machine sets, before any node runs: the fraction of periods in which
   a bare Python loop, alone, does not wake within half a period of its due time.
@@ -79,7 +81,8 @@ def host_wakeups(hz: float, duration_s: float = 5.0, *, clock=time.monotonic_ns,
 
 
 SECTIONS = ('host', 'lockstep', 'realtime', 'loaded', 'tracking')
-STAT_KEYS = ('late_fraction', 'latency_p50_ms', 'latency_p99_ms')
+STAT_KEYS = ('late_fraction', 'late_after_late_tick_fraction', 'latency_p50_ms',
+             'latency_p99_ms')
 
 
 def _medians(dicts, keys) -> dict:
@@ -161,8 +164,9 @@ def report(f: dict) -> str:
                   f' runs {", ".join(_num(v, ".0f") for v in f["runs"]["lockstep"])})',
                   f'  lockstep, composed    : {_num(lk["composed_steps_per_s"], ".0f")} steps/s']
     for hz, r in f['realtime'].items():
-        lines.append(f'  realtime {hz:>4} Hz      : late {_pct(r["late_fraction"])}, latency '
-                     f'p50 {_num(r["latency_p50_ms"], ".3f", " ms")}, '
+        lines.append(f'  realtime {hz:>4} Hz      : late {_pct(r["late_fraction"])} ('
+                     f'{_pct(r.get("late_after_late_tick_fraction"))} right after a plant tick '
+                     f'that woke late), latency p50 {_num(r["latency_p50_ms"], ".3f", " ms")}, '
                      f'p99 {_num(r["latency_p99_ms"], ".3f", " ms")}')
     for hz, r in f['host'].items():
         lines.append(f'  host floor {hz:>4} Hz    : a bare loop alone misses '

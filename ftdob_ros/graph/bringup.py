@@ -227,7 +227,10 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
         if stats.get('latency_p50_ms') is not None:
             lat = (f'   latency p50 {stats["latency_p50_ms"]:.3f} ms, '
                    f'p99 {stats["latency_p99_ms"]:.3f} ms')
-        lines.append(f'late commands: {100 * stats["late_fraction"]:.2f} %{lat}')
+        after = stats.get('late_after_late_tick_fraction')
+        after = f' ({100 * after:.2f} % right after a plant tick that woke late)' \
+            if after is not None else ''
+        lines.append(f'late commands: {100 * stats["late_fraction"]:.2f} %{after}{lat}')
     table1 = None
     if e is not None and period and len(e) > 1:
         try:

@@ -65,6 +65,7 @@ class PlantNode(common.GraphNode):
         self.steps_per_s = None
         # timing statistics (realtime) for bench --graph
         self.late = 0
+        self.late_after_late_tick = 0  # late, and the tick before woke > half a period late
         self.latencies_ns = deque(maxlen=200000)
         self._published_at = {}
         self._last_cmd = None      # (u, stamp_ns, steady receipt ns)
@@ -229,16 +230,21 @@ class PlantNode(common.GraphNode):
             self.started = True
             self._last_tick = now
             return self._publish_realtime(self.dt_ns)
-        elapsed = now - self._last_tick
+        elapsed = interval = now - self._last_tick
         self._last_tick = now
         if elapsed > MAX_STEP_SAMPLES * self.dt_ns:
             self.throttle.warn('stall', f'the plant timer stalled for {seconds(elapsed):.3f} s;'
                                         f' integrating {seconds(MAX_STEP_SAMPLES * self.dt_ns):g}'
                                         f' s only')
             elapsed = MAX_STEP_SAMPLES * self.dt_ns
-        # the command answering the previous sample arrived in time?
+        # the command answering the previous sample arrived in time? (If this tick came
+        # less than half a period after the one before, the one before woke more than half
+        # a period late, as the host floor of bench --graph counts, and the graph had less
+        # than half a period to answer.)
         if self._last_cmd is None or self._last_cmd[1] < self.stamp_ns:
             self.late += 1
+            if 2 * interval < self.dt_ns:
+                self.late_after_late_tick += 1
         u = 0.0
         if self._last_cmd is not None and \
                 now - self._last_cmd[2] <= to_ns(self.params['command_timeout_s']):
@@ -277,6 +283,8 @@ class PlantNode(common.GraphNode):
         ticks = self.k if not self.lockstep else 0
         return {'samples': self.k, 'ticks': ticks, 'late': self.late,
                 'late_fraction': self.late / ticks if ticks else None,
+                'late_after_late_tick_fraction':
+                    self.late_after_late_tick / ticks if ticks else None,
                 'latency_p50_ms': pct(50), 'latency_p99_ms': pct(99),
                 'latency_samples': len(lat), 'complete': self.complete,
                 'steps_per_s': self.steps_per_s}
