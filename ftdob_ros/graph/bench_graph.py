@@ -3,11 +3,11 @@
 
 - lockstep: steps per second of the dc_motor scenario through the four node processes,
   and the same nodes composed in one process;
-- realtime at 1000 Hz and 500 Hz: the fraction of samples whose command had not arrived
-  when the next sample was due (late), the part of those that came right after a plant
-  tick which itself woke more than half a period late (the plant's own timer, as the host
-  floor counts), and the latency from publishing a state to receiving its command at the
-  plant (p50, p99);
+- realtime at 1000 Hz and 500 Hz (plant and reference at that rate): the fraction of
+  samples whose command had not arrived when the next sample was due (late), the part of
+  those that came right after a plant tick which itself woke more than half a period late
+  (the plant's own timer, as the host floor counts), and the latency from publishing a
+  state to receiving its command at the plant (p50, p99);
 - tracking: Me of a realtime run against the lockstep one (10 s each);
 - host: the floor this machine sets, before any node runs: the fraction of periods in which
   a bare Python loop, alone, does not wake within half a period of its due time.
@@ -102,8 +102,11 @@ def run(args, say=print) -> dict:
         return apply_overrides(base, **overrides)
 
     def realtime(hz, seconds, collect=False):
-        return _run(params(lockstep=False, duration=seconds, sets=[f'plant.rate_hz={hz:.1f}']),
-                    quiet, collect=collect)
+        # the reference at the plant's rate, as the scenario has it (at 1000 Hz it sent two
+        # samples per 500 Hz plant sample: twice the work for no gain)
+        rates = [f'plant.rate_hz={hz:.1f}', f'reference.rate_hz={hz:.1f}']
+        return _run(params(lockstep=False, duration=seconds, sets=rates), quiet,
+                    collect=collect)
 
     out = {'lockstep': {}, 'realtime': {}, 'tracking': {}, 'host': {}, 'runs': {}}
     if 'host' in only:
