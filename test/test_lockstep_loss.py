@@ -55,3 +55,28 @@ def test_a_lost_message_is_recovered_and_lockstep_stays_exact(
     logs = ''.join(capfd.readouterr())   # the composed nodes log to this process
     assert evidence in logs, logs[-3000:]
     assert_same_trajectories(run, sim_series('dc_motor', 'eso', DURATION))
+
+
+def test_a_lost_clock_tick_at_the_reference_is_recovered(tmp_path, domain_id, monkeypatch,
+                                                         capfd):
+    """/clock reaches the reference through rclpy's TimeSource (best effort, depth 1)."""
+    from rclpy.time_source import TimeSource
+
+    lost = []
+    deliver = TimeSource.clock_callback
+
+    def lossy(self, msg):
+        node = self._get_node()
+        at = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if node is not None and node.get_name() == 'reference' and at == LOST_NS and not lost:
+            lost.append(msg)
+            return None
+        return deliver(self, msg)
+
+    monkeypatch.setattr(TimeSource, 'clock_callback', lossy)   # before the nodes subscribe
+    _, run = run_graph(tmp_path, domain_id, observer='eso', duration=DURATION, compose=True,
+                       sets=['plant.lockstep_timeout_s=0.2'])
+    assert len(lost) == 1, 'the tick to lose never came'
+    logs = ''.join(capfd.readouterr())
+    assert PLANT_HOLDS in logs, logs[-3000:]   # the plant's re-send carries /clock again
+    assert_same_trajectories(run, sim_series('dc_motor', 'eso', DURATION))
