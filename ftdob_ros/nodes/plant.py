@@ -85,6 +85,8 @@ class PlantNode(common.GraphNode):
             self._lockstep_watch()
         else:
             self._last_tick = None
+            self._due_ns = common.now_steady_ns() + self.dt_ns  # the timer's grid (rcl's)
+            self._lag_ns = 0       # how late the last tick woke after its due time
             self.create_timer(seconds(self.dt_ns), self._tick, clock=common.steady_clock())
             self.diag.set_phase(f'realtime at {1e9 / self.dt_ns:g} Hz')
         self.get_logger().info(
@@ -224,26 +226,27 @@ class PlantNode(common.GraphNode):
         if self.complete:
             return
         now = common.now_steady_ns()
+        prev_lag = self._lag_ns
+        self._wake_up(now)
         if not self.started:
             if not self._graph_ready():
                 return  # the motor stands still until the graph is there
             self.started = True
             self._last_tick = now
             return self._publish_realtime(self.dt_ns)
-        elapsed = interval = now - self._last_tick
+        elapsed = now - self._last_tick
         self._last_tick = now
         if elapsed > MAX_STEP_SAMPLES * self.dt_ns:
             self.throttle.warn('stall', f'the plant timer stalled for {seconds(elapsed):.3f} s;'
                                         f' integrating {seconds(MAX_STEP_SAMPLES * self.dt_ns):g}'
                                         f' s only')
             elapsed = MAX_STEP_SAMPLES * self.dt_ns
-        # the command answering the previous sample arrived in time? (If this tick came
-        # less than half a period after the one before, the one before woke more than half
-        # a period late, as the host floor of bench --graph counts, and the graph had less
-        # than half a period to answer.)
+        # the command answering the previous sample arrived in time? (If the tick that sent
+        # it woke more than half a period late, as the host floor of bench --graph counts,
+        # the graph had less than half a period to answer.)
         if self._last_cmd is None or self._last_cmd[1] < self.stamp_ns:
             self.late += 1
-            if 2 * interval < self.dt_ns:
+            if 2 * prev_lag > self.dt_ns:
                 self.late_after_late_tick += 1
         u = 0.0
         if self._last_cmd is not None and \
@@ -260,6 +263,14 @@ class PlantNode(common.GraphNode):
         if self.duration_ns is not None and self.t_ns >= self.duration_ns:
             return self._finish()
         return self._publish_realtime(elapsed)
+
+    def _wake_up(self, now):
+        """
+        This tick's lag after its due time, and the next due time: the first point of the
+        timer's grid after now (rcl's timer skips the periods it missed, as here).
+        """
+        self._lag_ns = now - self._due_ns
+        self._due_ns += (max(0, self._lag_ns) // self.dt_ns + 1) * self.dt_ns
 
     def _publish_realtime(self, elapsed_ns):
         """Realtime: stamp sample k with ROS time (the plant time drives the profiles)."""
