@@ -152,9 +152,13 @@ class ProbeNode:
 
         self.context = Context()
         rclpy.init(context=self.context, args=[])
-        self.node = Node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        try:
+            self.node = Node(name, context=self.context)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
+        except Exception:
+            rclpy.try_shutdown(context=self.context)
+            raise
 
     def spin_until(self, predicate, deadline_s: float, step_s: float = 0.05) -> bool:
         """Spin until ``predicate()`` is true (True) or the deadline passed (False)."""

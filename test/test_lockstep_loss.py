@@ -3,12 +3,14 @@ A message lost on the way (the graph's subscribers are best effort): the lockste
 protocol recovers it and the run still equals ``ftdob sim`` to the last bit.
 
 The loss is made in-process: the composed graph runs in this process, and one node's
-callback drops the first delivery of one stamp, as a lost delivery would.
+callback drops the first delivery of one stamp, as a lost delivery would. The evidence of
+the recovery is a later delivery of that stamp (a re-send) and the bit-exact run.
 """
 
 import pytest
 
 from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.nodes.controller import ControllerNode
 from ftdob_ros.nodes.observer import ObserverNode
 from ftdob_ros.nodes.plant import PlantNode
@@ -22,61 +24,55 @@ LOST_NS = 100_000_000   # the sample at t = 0.1 s
 DURATION = 0.3
 
 
-# who recovers it, and the log line that shows it did
-PLANT_HOLDS = 'no command for sample 100 '   # the plant re-sends the state after the timeout
-REFERENCE_RESENDS = '[reference]: published {"/reference": 301}'   # 300 + the one re-sent
-# while the clock stood still for 0.1 s, before the plant's timeout
+def _lose_first(monkeypatch, cls, name, stamp_of, wanted=lambda self: True):
+    """Patch cls.name (before the nodes subscribe) to drop the first delivery of LOST_NS;
+    returns the list of its deliveries of LOST_NS (True: dropped)."""
+    seen = []
+    deliver = getattr(cls, name)
+
+    def lossy(self, msg):
+        if stamp_of(msg) == LOST_NS and wanted(self):
+            seen.append(not seen)
+            if seen[-1]:
+                return None
+        return deliver(self, msg)
+
+    monkeypatch.setattr(cls, name, lossy)
+    return seen
 
 
-@pytest.mark.parametrize('node_cls, callback, evidence', [
-    (ObserverNode, '_on_state', PLANT_HOLDS),          # /joint_states to the observer
-    (ControllerNode, '_on_state', PLANT_HOLDS),        # /joint_states to the controller
-    (ControllerNode, '_on_estimate', PLANT_HOLDS),     # /disturbance_estimate
-    (ControllerNode, '_on_xhat', PLANT_HOLDS),         # /state_estimate
-    (ControllerNode, '_on_reference', REFERENCE_RESENDS),  # /reference
-    (PlantNode, '_on_command', PLANT_HOLDS),           # /joint_commands
+def _run_and_check(tmp_path, domain_id, seen):
+    _, run = run_graph(tmp_path, domain_id, observer='eso', duration=DURATION, compose=True,
+                       sets=['plant.lockstep_timeout_s=0.2'])
+    assert seen[:1] == [True], 'the message to lose never came'
+    assert len(seen) >= 2, 'the lost message was never sent again'
+    assert_same_trajectories(run, sim_series('dc_motor', 'eso', DURATION))
+
+
+@pytest.mark.parametrize('node_cls, callback', [
+    (ObserverNode, '_on_state'),          # /joint_states to the observer
+    (ControllerNode, '_on_state'),        # /joint_states to the controller
+    (ControllerNode, '_on_estimate'),     # /disturbance_estimate
+    (ControllerNode, '_on_xhat'),         # /state_estimate
+    (ControllerNode, '_on_reference'),    # /reference (the reference re-sends it itself)
+    (PlantNode, '_on_command'),           # /joint_commands
 ], ids=['observer-state', 'controller-state', 'controller-estimate', 'controller-xhat',
         'controller-reference', 'plant-command'])
 def test_a_lost_message_is_recovered_and_lockstep_stays_exact(
-        tmp_path, domain_id, monkeypatch, capfd, node_cls, callback, evidence):
-    lost = []
-    deliver = getattr(node_cls, callback)
-
-    def lossy(self, msg):
-        if header_ns(msg) == LOST_NS and not lost:
-            lost.append(msg)
-            return None
-        return deliver(self, msg)
-
-    monkeypatch.setattr(node_cls, callback, lossy)   # before the nodes subscribe
-    _, run = run_graph(tmp_path, domain_id, observer='eso', duration=DURATION, compose=True,
-                       sets=['plant.lockstep_timeout_s=0.2'])
-    assert len(lost) == 1, 'the message to lose never came'
-    logs = ''.join(capfd.readouterr())   # the composed nodes log to this process
-    assert evidence in logs, logs[-3000:]
-    assert_same_trajectories(run, sim_series('dc_motor', 'eso', DURATION))
+        tmp_path, domain_id, monkeypatch, node_cls, callback):
+    seen = _lose_first(monkeypatch, node_cls, callback, header_ns)
+    _run_and_check(tmp_path, domain_id, seen)
 
 
-def test_a_lost_clock_tick_at_the_reference_is_recovered(tmp_path, domain_id, monkeypatch,
-                                                         capfd):
-    """/clock reaches the reference through rclpy's TimeSource (best effort, depth 1)."""
+def test_a_lost_clock_tick_at_the_reference_is_recovered(tmp_path, domain_id, monkeypatch):
+    """/clock reaches the reference through rclpy's TimeSource (best effort, depth 1); the
+    plant's re-send after lockstep_timeout_s carries /clock again."""
     from rclpy.time_source import TimeSource
 
-    lost = []
-    deliver = TimeSource.clock_callback
+    def at_reference(time_source):
+        node = time_source._get_node()
+        return node is not None and node.get_name() == 'reference'
 
-    def lossy(self, msg):
-        node = self._get_node()
-        at = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if node is not None and node.get_name() == 'reference' and at == LOST_NS and not lost:
-            lost.append(msg)
-            return None
-        return deliver(self, msg)
-
-    monkeypatch.setattr(TimeSource, 'clock_callback', lossy)   # before the nodes subscribe
-    _, run = run_graph(tmp_path, domain_id, observer='eso', duration=DURATION, compose=True,
-                       sets=['plant.lockstep_timeout_s=0.2'])
-    assert len(lost) == 1, 'the tick to lose never came'
-    logs = ''.join(capfd.readouterr())
-    assert PLANT_HOLDS in logs, logs[-3000:]   # the plant's re-send carries /clock again
-    assert_same_trajectories(run, sim_series('dc_motor', 'eso', DURATION))
+    seen = _lose_first(monkeypatch, TimeSource, 'clock_callback',
+                       lambda m: stamp_to_ns(m.clock.sec, m.clock.nanosec), at_reference)
+    _run_and_check(tmp_path, domain_id, seen)

@@ -1,7 +1,7 @@
 """
-The graph's QoS as a driver meets it: the observer hears a best-effort (SensorDataQoS)
-/joint_states publisher, and the graph's own publishers stay reliable and transient-local
-(a recorder gets every sample, the first ones too).
+The graph's QoS as a driver meets it: the graph's own data subscribers are best effort in
+both timing modes (so they hear a SensorDataQoS driver), and its data publishers stay
+reliable and transient-local (a recorder gets every sample, the first ones too).
 """
 
 import pytest
@@ -11,6 +11,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from ftdob_ros import topics
 from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import apply_overrides
@@ -20,39 +21,92 @@ from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
 
+# data topic -> (the graph's subscribers, its publishers)
+DATA = {
+    topics.JOINT_STATES: ({'observer', 'controller'}, {'plant'}),
+    topics.JOINT_COMMANDS: ({'plant'}, {'controller'}),
+    topics.REFERENCE: ({'controller'}, {'reference'}),
+    topics.DISTURBANCE_ESTIMATE: ({'controller'}, {'observer'}),
+    topics.STATE_ESTIMATE: ({'controller'}, {'observer'}),
+    topics.TRUE_DISTURBANCE: (set(), {'plant'}),
+}
+
+
+def _graph(tmp_path, domain_id, lockstep):
+    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'),
+                             lockstep=lockstep, duration=0.0)
+    return Graph(tmp_path, domain_id, params, record=False)
+
+
+@pytest.mark.parametrize('lockstep', [True, False], ids=['lockstep', 'realtime'])
+def test_graph_subscribers_are_best_effort_and_publishers_reliable(tmp_path, domain_id,
+                                                                   lockstep):
+    g = _graph(tmp_path, domain_id, lockstep)
+    probe = None
+    try:
+        g.start_all()
+        probe = ProbeNode('qos_test_probe')
+        node = probe.node
+
+        def endpoints():
+            return {t: ([e for e in node.get_subscriptions_info_by_topic(t)
+                         if e.node_name in subs],
+                        [e for e in node.get_publishers_info_by_topic(t)
+                         if e.node_name in pubs])
+                    for t, (subs, pubs) in DATA.items()}
+
+        def complete():
+            return all({e.node_name for e in s} == DATA[t][0] and
+                       {e.node_name for e in p} == DATA[t][1]
+                       for t, (s, p) in endpoints().items())
+
+        assert probe.spin_until(complete, 30.0), endpoints()
+        for topic, (subs, pubs) in endpoints().items():
+            for e in subs:
+                assert e.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, \
+                    (topic, e.node_name)
+                assert e.qos_profile.durability == DurabilityPolicy.VOLATILE, \
+                    (topic, e.node_name)
+            for e in pubs:
+                assert (e.qos_profile.reliability, e.qos_profile.durability) == \
+                    (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL), \
+                    (topic, e.node_name)
+    finally:
+        if probe is not None:
+            probe.close()
+        codes = g.stop_all()
+    assert set(codes.values()) == {0}, codes
+
 
 def test_observer_hears_a_best_effort_driver(tmp_path, domain_id):
-    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
-                             duration=0.0)
-    g = Graph(tmp_path, domain_id, params, record=False)
-    g.start('observer')
-    probe = ProbeNode('qos_test_driver')
-    node = probe.node
-    stamps = []
-    node.create_subscription(AccelStamped, '/disturbance_estimate',
-                             lambda m: stamps.append(header_ns(m)), 10)
-    pub = node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
+    g = _graph(tmp_path, domain_id, lockstep=False)
+    probe = None
     try:
-        probe.spin_until(pub.get_subscription_count, 20.0)
-        subs = node.get_subscriptions_info_by_topic('/joint_states')
-        assert [s.qos_profile.reliability for s in subs] == [ReliabilityPolicy.BEST_EFFORT]
+        g.start('observer')
+        probe = ProbeNode('qos_test_driver')
+        node = probe.node
+        stamps = []
+        sub = node.create_subscription(AccelStamped, topics.DISTURBANCE_ESTIMATE,
+                                       lambda m: stamps.append(header_ns(m)), 10)
+        pub = node.create_publisher(JointState, topics.JOINT_STATES, qos_profile_sensor_data)
+        assert probe.spin_until(lambda: pub.get_subscription_count() and
+                                sub.get_publisher_count(), 30.0), \
+            'the observer and the driver never matched:\n' + '\n'.join(g.log('observer'))
         sent = []
-        for k in range(200):   # 2 s of a 100 Hz driver
+        for k in range(200):   # a driver at about 100 Hz for 2 s
             msg = JointState(name=['motor_joint'], position=[1e-3 * k], velocity=[0.1],
                              effort=[0.5])
             stamp = node.get_clock().now().nanoseconds
             common.set_stamp(msg.header, stamp)
             pub.publish(msg)
             sent.append(stamp)
-            probe.executor.spin_once(timeout_sec=0.01)
+            probe.spin_for(0.01)
         probe.spin_until(lambda: len(stamps) >= len(sent), 2.0)
         assert len(stamps) > 0.9 * len(sent), \
             f'{len(stamps)} estimates for {len(sent)} states:\n' + '\n'.join(g.log('observer'))
         assert set(stamps) <= set(sent)   # each estimate carries the stamp of its state
-        offered = node.get_publishers_info_by_topic('/disturbance_estimate')
-        assert [(p.qos_profile.reliability, p.qos_profile.durability) for p in offered] == \
-            [(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)]
     finally:
-        probe.close()
+        if probe is not None:
+            probe.close()
         codes = g.stop_all()
     assert codes == {'observer': 0}
