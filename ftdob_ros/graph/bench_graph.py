@@ -102,8 +102,10 @@ def run(args, say=print) -> dict:
         return apply_overrides(base, **overrides)
 
     def realtime(hz, seconds, collect=False):
-        # the reference at the plant's rate, as the scenario has it (at 1000 Hz it sent two
-        # samples per 500 Hz plant sample: twice the work for no gain)
+        # the reference at the plant's rate, as the scenario has it (this overrides a
+        # --params file's reference rate). A 1000 Hz reference with a 500 Hz plant sends two
+        # samples per plant sample: a fresher reference (mean hold 0.5 ms, not 1 ms) for
+        # twice the reference's messages.
         rates = [f'plant.rate_hz={hz:.1f}', f'reference.rate_hz={hz:.1f}']
         return _run(params(lockstep=False, duration=seconds, sets=rates), quiet,
                     collect=collect)

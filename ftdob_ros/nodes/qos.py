@@ -1,18 +1,24 @@
 """
 QoS profiles of the graph, named once and used by both ends.
 
-Publishers of data topics are reliable with a deep KEEP_LAST history and TRANSIENT_LOCAL:
-a reliable subscriber (the recorder, ``ftdob bringup``'s summary) gets every sample, and one
-that matches a few samples late (a recorder started with the graph) still gets the first ones.
+The data publishers (/joint_states, /joint_commands, /reference, the estimates,
+/true_disturbance) are reliable, KEEP_LAST 1000 and TRANSIENT_LOCAL: a reliable subscriber
+(the recorder, ``ftdob bringup``'s summary) gets every sample as long as it stays within
+1000 samples of the writer, and one that matches a few samples late (a recorder started
+with the graph) still gets the first ones. /clock and /diagnostics are reliable and volatile.
 
-The graph's own subscribers (observer, controller, plant) are best effort and volatile:
+The graph's own data subscribers (observer, controller, plant) are best effort and volatile:
 - they match a driver that publishes best effort (SensorDataQoS) as well as a reliable one;
 - they cost no acknowledgements: ``ftdob bench --graph --only lockstep`` went from a
   median of 5 runs 920 -> 1088 steps/s when they stopped asking for reliability;
-- a sample lost on the way is recovered by the lockstep protocol itself: the plant re-sends
-  the state after ``lockstep_timeout_s``, and the observer and controller answer a repeated
-  stamp with the output they already computed, so lockstep stays exact. In realtime a lost
-  sample is a late one; the freshest next sample replaces it.
+- in lockstep a lost sample is recovered by the protocol itself, and the run stays exact
+  (test_lockstep_loss): the plant re-sends the state and /clock after
+  ``lockstep_timeout_s``, and the observer and controller answer a repeated stamp with
+  the output they already computed; a lost /reference is re-sent by the reference once the
+  clock has stood still for 0.1 s. Each loss stalls the run for up to
+  ``lockstep_timeout_s`` (2 s by default).
+- in realtime a lost sample is a late one: after a lost estimate the controller answers the
+  next state at once with the freshest estimate it has, as when the observer is late.
 """
 
 from rclpy.qos import DurabilityPolicy
