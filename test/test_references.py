@@ -55,3 +55,15 @@ def test_too_high_order_is_refused_with_the_order_named():
 def test_invalid_reference_arguments(kind, kwargs, name):
     with pytest.raises(ValueError, match=name):
         rf.make_reference(kind, **kwargs)
+
+
+def test_at_stamps_takes_the_own_point_else_advances_the_latest_earlier_one():
+    # points at 1 s and 2 s: (x1d, x1d', x1d'')
+    stamps = [1_000_000_000, 2_000_000_000]
+    points = [(1.0, 2.0, 4.0), (10.0, -1.0, 0.0)]
+    t = [500_000_000, 1_000_000_000, 1_500_000_000, 2_000_000_000, 2_250_000_000]
+    x1d, exact = rf.at_stamps(t, stamps, points)
+    assert exact.tolist() == [False, True, False, True, False]
+    # before the first point: the first one (h = -0.5 s); own stamps: exact;
+    # in between: 1 + 2 h + 2 h^2 at h = 0.5; after the last: 10 - h at h = 0.25
+    assert x1d.tolist() == [1.0 - 1.0 + 0.5, 1.0, 1.0 + 1.0 + 0.5, 10.0, 9.75]

@@ -31,7 +31,7 @@ from ruamel.yaml import YAMLError
 from ftdob_ros import topics
 from ftdob_ros.core import params as P
 from ftdob_ros.core.metrics import estimate_period
-from ftdob_ros.core.references import advance
+from ftdob_ros.core.references import at_stamps
 from ftdob_ros.core.series import RunSeries
 from ftdob_ros.core.timebase import NS_PER_S
 from ftdob_ros.core.timebase import header_ns as header_stamp  # the public name here
@@ -597,8 +597,7 @@ def _reference(t_ns, msgs, notes):
     if stamps.size == 0:
         notes.append(f'{topics.REFERENCE} has no usable points: x1d not available')
         return None
-    r, idx, exact = _hold(t_ns, stamps, values)
-    x1d = advance(r.T, (t_ns - stamps[idx]) / NS_PER_S)[0]  # exact where the stamps match
+    x1d, exact = at_stamps(t_ns, stamps, values)
     missed = int(t_ns.size - exact.sum())
     if missed:
         notes.append(f'x1d: {missed} of {t_ns.size} samples have no {topics.REFERENCE} with '

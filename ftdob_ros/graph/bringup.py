@@ -22,7 +22,7 @@ import yaml
 from ftdob_ros import topics
 from ftdob_ros.core import metrics as M
 from ftdob_ros.core import params as P
-from ftdob_ros.core.references import advance
+from ftdob_ros.core.references import at_stamps
 from ftdob_ros.core.timebase import NS_PER_S
 from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.graph import config
@@ -176,17 +176,15 @@ class Monitor:
                 p.accelerations[0] if p.accelerations else 0.0)
 
     def tracking(self):
-        """(t [s] from the first sample, e [rad]): the reference advanced to each state."""
+        """(t [s] from the first sample, e [rad]): the reference at each state's stamp, as
+        the bag reader computes it (``references.at_stamps``)."""
         import numpy as np
 
         if not self.states or not self.refs:
             return None
         stamps = np.array(sorted(self.states), dtype=np.int64)
-        ref_stamps = np.array(sorted(self.refs), dtype=np.int64)
-        i = np.searchsorted(ref_stamps, stamps, side='right') - 1
-        stamps, i = stamps[i >= 0], i[i >= 0]
-        r = np.array([self.refs[int(s)] for s in ref_stamps])[i]
-        x1d = advance(r.T, (stamps - ref_stamps[i]) / NS_PER_S)[0]
+        ref_stamps = sorted(self.refs)
+        x1d, _exact = at_stamps(stamps, ref_stamps, [self.refs[s] for s in ref_stamps])
         e = np.array([self.states[int(s)] for s in stamps]) - x1d
         return (stamps - stamps[0]) / NS_PER_S, e
 
