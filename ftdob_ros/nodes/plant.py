@@ -65,7 +65,7 @@ class PlantNode(common.GraphNode):
         self.steps_per_s = None
         # timing statistics (realtime) for bench --graph
         self.late = 0
-        self.late_after_late_tick = 0  # late, and the tick before woke > half a period late
+        self.late_after_late_tick = 0  # late, its sample sent by a tick > T/2 late
         self.latencies_ns = deque(maxlen=200000)
         self._published_at = {}
         self._last_cmd = None      # (u, stamp_ns, steady receipt ns)
