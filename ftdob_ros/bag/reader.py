@@ -32,6 +32,7 @@ from ftdob_ros import topics
 from ftdob_ros.core import params as P
 from ftdob_ros.core.metrics import estimate_period
 from ftdob_ros.core.references import at_stamps
+from ftdob_ros.core.series import hold_at
 from ftdob_ros.core.series import RunSeries
 from ftdob_ros.core.timebase import NS_PER_S
 from ftdob_ros.core.timebase import header_ns as header_stamp  # the public name here
@@ -405,17 +406,6 @@ def _by_stamp(msgs, value):
     return stamps, [last[s] for s in stamps.tolist()]
 
 
-def _hold(t_ns, stamps, values):
-    """
-    Values at the sample stamps: exact stamp match, else the latest earlier one (the
-    first one before it); returns (values, index used, exact mask).
-    """
-    pos = np.searchsorted(stamps, t_ns, side='right') - 1
-    idx = np.maximum(pos, 0)
-    exact = (pos >= 0) & (stamps[idx] == t_ns)
-    return np.asarray(values, dtype=float)[idx], idx, exact
-
-
 def _parse_custom(custom: dict, notes: list) -> dict:
     meta = {'custom': dict(custom)}
     if topics.META_OBSERVER_TYPE in custom:
@@ -515,7 +505,7 @@ def _build_series(path: Path, loaded: _Loaded, joint_name: str | None) -> RunSer
         if stamps.size == 0:
             notes.append(f'{topic} has no usable messages: {field} not available')
             return None
-        out, _idx, exact = _hold(t_ns, stamps, values)
+        out, _idx, exact = hold_at(t_ns, stamps, values)
         missed = n - int(exact.sum())
         if missed:
             notes.append(f'{field}: {missed} of {n} samples have no {topic} with their stamp '

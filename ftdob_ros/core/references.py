@@ -14,6 +14,7 @@ import numpy as np
 
 from ftdob_ros.core import _num
 from ftdob_ros.core import validation
+from ftdob_ros.core.series import hold_at
 from ftdob_ros.core.timebase import NS_PER_S
 
 TWO_PI = 2.0 * math.pi
@@ -248,16 +249,12 @@ def at_stamps(t_ns, stamps_ns, points):
     """
     x1d at the sample stamps ``t_ns`` [ns] from reference points (x1d, x1d', x1d'') stamped
     ``stamps_ns`` (sorted, unique): the point with the same stamp, else the latest earlier
-    one advanced to the sample by ``advance``; samples before the first point use the
-    first one. Returns (x1d, exact), ``exact`` marking the samples that had their own point.
+    one (``series.hold_at``) advanced to the sample by ``advance``. Returns (x1d, exact),
+    ``exact`` marking the samples that had their own point.
     """
-    t_ns = np.asarray(t_ns, dtype=np.int64)
-    stamps = np.asarray(stamps_ns, dtype=np.int64)
-    pos = np.searchsorted(stamps, t_ns, side='right') - 1
-    idx = np.maximum(pos, 0)
-    exact = (pos >= 0) & (stamps[idx] == t_ns)
-    r = np.asarray(points, dtype=float)[idx]
-    return advance(r.T, (t_ns - stamps[idx]) / NS_PER_S)[0], exact
+    r, idx, exact = hold_at(t_ns, stamps_ns, points)
+    h = (np.asarray(t_ns, dtype=np.int64) - np.asarray(stamps_ns, dtype=np.int64)[idx]) / NS_PER_S
+    return advance(r.T, h)[0], exact
 
 
 def make_reference(kind: str, **kwargs) -> Reference:

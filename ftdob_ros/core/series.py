@@ -64,3 +64,17 @@ class RunSeries:
         if self.d is None or self.d_hat is None:
             return None
         return self.d_hat - self.d
+
+
+def hold_at(t_ns, stamps_ns, values):
+    """
+    ``values`` (stamped ``stamps_ns``, sorted and unique) at the sample stamps ``t_ns``: the
+    value with the same stamp, else the latest earlier one (the first one before it).
+    Returns (values at t_ns, the index used, the mask of exact stamp matches).
+    """
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    pos = np.searchsorted(stamps, t_ns, side='right') - 1
+    idx = np.maximum(pos, 0)
+    exact = (pos >= 0) & (stamps[idx] == t_ns)
+    return np.asarray(values, dtype=float)[idx], idx, exact
