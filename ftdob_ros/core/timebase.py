@@ -51,3 +51,18 @@ def ns_to_stamp(ns: int) -> tuple[int, int]:
     """Split integer nanoseconds into (sec, nanosec) of a ROS stamp."""
     sec, nanosec = divmod(int(ns), NS_PER_S)
     return sec, nanosec
+
+
+def next_due(due_ns: int, now_ns: int, period_ns: int) -> tuple[int, int]:
+    """
+    A periodic loop woke at ``now_ns`` for its tick due at ``due_ns``: its lag, and the next
+    due time, the first point of the grid after now (missed periods are skipped, as rcl's
+    timers do).
+    """
+    lag = now_ns - due_ns
+    return lag, due_ns + (max(0, lag) // period_ns + 1) * period_ns
+
+
+def woke_late(lag_ns: int, period_ns: int) -> bool:
+    """A wake-up more than half a period after its due time."""
+    return 2 * lag_ns > period_ns

@@ -19,6 +19,8 @@ import statistics
 import time
 
 from ftdob_ros.core.metrics import percentile
+from ftdob_ros.core.timebase import next_due
+from ftdob_ros.core.timebase import woke_late
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import apply_overrides
@@ -59,20 +61,17 @@ def host_wakeups(hz: float, duration_s: float = 5.0, *, clock=time.monotonic_ns,
     t0 = clock()
     on_time = 0
     lags = []
-    k = 1
-    while k <= n:
-        due = t0 + k * period
+    due, end = t0 + period, t0 + n * period
+    while due <= end:
         while True:
             now = clock()
             if now >= due:
                 break
             if due - now > 200_000:
                 sleep((due - now - 100_000) * 1e-9)
-        lag = now - due
+        lag, due = next_due(due, now, period)  # (the periods passed in a stall: missed)
         lags.append(lag)
-        if lag <= period // 2:
-            on_time += 1
-        k = (now - t0) // period + 1  # the next due time ahead (those passed: missed)
+        on_time += not woke_late(lag, period)
     lags.sort()
     return {'late_fraction': 1.0 - on_time / n,
             'late_wakeup_fraction': 1.0 - on_time / len(lags),

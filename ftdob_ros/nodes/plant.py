@@ -31,8 +31,10 @@ from ftdob_ros.core.metrics import percentile
 from ftdob_ros.core.simulator import actuate
 from ftdob_ros.core.simulator import measure
 from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.core.timebase import next_due
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
+from ftdob_ros.core.timebase import woke_late
 from ftdob_ros.nodes import common
 from ftdob_ros.nodes import qos
 
@@ -227,7 +229,7 @@ class PlantNode(common.GraphNode):
             return
         now = common.now_steady_ns()
         prev_lag = self._lag_ns
-        self._wake_up(now)
+        self._lag_ns, self._due_ns = next_due(self._due_ns, now, self.dt_ns)
         if not self.started:
             if not self._graph_ready():
                 return  # the motor stands still until the graph is there
@@ -246,7 +248,7 @@ class PlantNode(common.GraphNode):
         # the graph had less than half a period to answer.)
         if self._last_cmd is None or self._last_cmd[1] < self.stamp_ns:
             self.late += 1
-            if 2 * prev_lag > self.dt_ns:
+            if woke_late(prev_lag, self.dt_ns):
                 self.late_after_late_tick += 1
         u = 0.0
         if self._last_cmd is not None and \
@@ -263,14 +265,6 @@ class PlantNode(common.GraphNode):
         if self.duration_ns is not None and self.t_ns >= self.duration_ns:
             return self._finish()
         return self._publish_realtime(elapsed)
-
-    def _wake_up(self, now):
-        """
-        This tick's lag after its due time, and the next due time: the first point of the
-        timer's grid after now (rcl's timer skips the periods it missed, as here).
-        """
-        self._lag_ns = now - self._due_ns
-        self._due_ns += (max(0, self._lag_ns) // self.dt_ns + 1) * self.dt_ns
 
     def _publish_realtime(self, elapsed_ns):
         """Realtime: stamp sample k with ROS time (the plant time drives the profiles)."""
