@@ -41,19 +41,28 @@ def stall_allowance(bag, params, t0_ns, t1_ns):
     """
     The tracking error [rad] host stalls alone can explain in [t0 - 2 s, t1): while the
     plant, the controller or the reference stands, the reference runs on (at up to its top
-    speed), and the loop wins the distance back over about a reference period. Every gap
-    longer than STALL_NS in /joint_states, /joint_commands or /reference counts in full,
-    with a margin of 1.5 for the catch-up under input saturation.
+    speed), and the loop wins the distance back over about a reference period. The gaps
+    longer than STALL_NS in /joint_states, /joint_commands or /reference are merged across
+    the topics (one stall of the host shows in all three) and count in full, with a margin
+    of 1.5 for the catch-up under input saturation.
     """
     ref = params['reference']
     top_speed = 2.0 * math.pi * ref['frequency'] * ref['amplitude']
     msgs = read_messages(bag)
-    stalled = 0
+    gaps = []
     for topic in (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE):
         s = np.array(sorted({header_stamp(m) for m in msgs.get(topic, [])}), dtype=np.int64)
-        gaps = np.diff(s[(s >= t0_ns - 2_000_000_000) & (s < t1_ns)])
-        stalled += int(gaps[gaps > STALL_NS].sum())
-    return 1.5 * top_speed * stalled * 1e-9
+        s = s[(s >= t0_ns - 2_000_000_000) & (s < t1_ns)]
+        gaps += [(a, b) for a, b in zip(s[:-1], s[1:]) if b - a > STALL_NS]
+    stalled, end = 0, None
+    for a, b in sorted(gaps):   # the length of the union of the gaps
+        if end is None or a > end:
+            stalled += b - a
+            end = b
+        elif b > end:
+            stalled += b - end
+            end = b
+    return 1.5 * top_speed * int(stalled) * 1e-9
 
 
 @pytest.fixture
@@ -83,6 +92,10 @@ def test_observer_killed_and_restarted(graph):
     g = graph(realtime_params())
     g.start_all()
     g.run_for(6.0)                       # the loop settles after the start transient
+
+    def warnings():
+        return [ln for ln in g.log('controller') if 'controlling with d_hat = 0' in ln]
+    warned_before = len(warnings())      # (the start, before the first estimate, may warn)
     t_kill, t_back = g.outage('observer', 2.0)
     # DDS discovery of the restarted observer can take seconds on a loaded host: the
     # recovery is measured from when the controller has its estimates again
@@ -108,8 +121,9 @@ def test_observer_killed_and_restarted(graph):
     assert outage.sum() > 0.5 * RATE
     assert np.mean([s in commands for s in out_stamps]) > 0.8
     assert np.max(np.abs(np.diff(u[outage]))) > 0.0
-    warned = [ln for ln in g.log('controller') if 'controlling with d_hat = 0' in ln]
-    assert warned and len(warned) < 10       # said so, throttled
+    # said so, throttled: about one warning per 2 s while the estimates were missing
+    warned = len(warnings()) - warned_before
+    assert 0 < warned <= 2 + (t_found - t_kill) / 2e9, (warned, t_found - t_kill)
     # bounded throughout, but for what the host's stalls explain (a stall of a node is not
     # the controller's doing; 0.5 s at the reference's top speed is 157 rad)
     for name, w, t0, t1 in (('outage', outage, t_kill + 200_000_000, t_back),
