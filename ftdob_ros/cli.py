@@ -102,6 +102,8 @@ def cmd_bench(args) -> int:
 
     if args.graph:
         from ftdob_ros.graph import bench_graph
+        if args.only and 'loaded' in args.only and not args.load:
+            raise CliError('--only loaded needs --load N (the number of busy processes)')
         figures = bench_graph.run(args)
         print(bench_graph.report(figures))
     else:

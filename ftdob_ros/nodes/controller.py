@@ -65,7 +65,6 @@ class ControllerNode(common.GraphNode):
         self.guard = common.StreamGuard(RESET_GAP_NS,
                                         future_ns=None if self.lockstep
                                         else common.FUTURE_NS)
-        self._estimate_stale = False
         self._pending = None       # realtime: state waiting for its estimate
         self._degraded = False     # realtime: observer late or gone, answer states at once
         self._hold = None          # realtime: the position held while the reference is lost
@@ -214,12 +213,10 @@ class ControllerNode(common.GraphNode):
         d_hat = 0.0
         if s_est is not None and stamp - s_est <= timeout:
             d_hat = self.estimates[s_est]
-            if self._estimate_stale:
-                self._estimate_stale = False
+            if 'estimate' in self.diag.faults:
                 self.get_logger().info('disturbance estimates are back')
                 self.diag.clear('estimate')
         else:
-            self._estimate_stale = True
             self.diag.fault('estimate', common.WARN, 'no fresh disturbance estimate: d_hat = 0')
             self.throttle.warn('estimate', f'no disturbance estimate newer than '
                                            f'{self.params["estimate_timeout_s"]:g} s: '
@@ -276,7 +273,8 @@ class ControllerNode(common.GraphNode):
     def status(self):
         return {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
                 'waiting_for_observer': not self._degraded,
-                'estimate_stale': self._estimate_stale, 'reference_lost': self._hold is not None}
+                'estimate_stale': 'estimate' in self.diag.faults,
+                'reference_lost': self._hold is not None}
 
 
 main = ControllerNode.main
