@@ -149,18 +149,29 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     g = graph(realtime_params(**{'plant.command_timeout_s': 0.05}))
     g.start_all()
     g.run_for(4.0)
+
+    def released():
+        return sum('watchdog released' in ln for ln in g.log('plant'))
+    seen = released()  # (a host stall before the kill may have tripped the watchdog)
     t_kill, t_back = g.outage('controller', 1.5)
-    g.run_for(4.0)
+    # DDS discovery of the restarted controller can take seconds on a loaded host: the
+    # recovery is measured from when the plant has its commands again
+    assert g.run_for(30.0, check=lambda: released() > seen), g.log('plant')[-5:]
+    t_found = time.time_ns()
+    g.run_for(3.0)
     stop_cleanly(g)
+    assert any('input set to zero (watchdog)' in ln for ln in g.log('plant'))
     # JointState.effort of sample k is the input the plant applied over the interval before
     eff = {header_stamp(m): m.effort[0] for m in read_messages(g.bag)['/joint_states']}
     stamps = np.array(sorted(eff))
     applied = np.array([eff[s] for s in stamps])
     dead = (stamps > t_kill + 150_000_000) & (stamps < t_back)  # 50 ms timeout + slack
     assert dead.sum() > 100 and (applied[dead] == 0.0).all()
-    alive_again = stamps > t_back + 2_000_000_000
+    # controlled again: a host stall longer than the 50 ms timeout trips the watchdog for
+    # its length, nothing else does
+    alive_again = (stamps > t_found) & (stamps < t_found + 2_000_000_000)
+    assert alive_again.sum() > 0.5 * RATE * 2.0
     assert (applied[alive_again] != 0.0).mean() > 0.9
-    assert any('watchdog' in ln for ln in g.log('plant'))
 
 
 def test_plant_restart_resets_observer_and_controller(graph):

@@ -101,3 +101,24 @@ def test_diagnostics_conditions_do_not_hide_or_clear_each_other():
     values = {kv.key: kv.value for kv in node.sent[-1].values}
     assert values['phase'] == 'complete: 10 samples'
     assert node.sent[-1].message == 'watchdog: input zeroed'
+
+
+def test_throttle_per_key_and_level(monkeypatch, capfd):
+    # a real rclpy logger: it refuses two severities from one line of code, which a throttle
+    # that logs both through one call would hit
+    from rclpy.logging import get_logger
+    logger = get_logger('throttle_test')   # one object, as Node.get_logger returns
+    node = FakeNode()
+    node.get_logger = lambda: logger
+    now = [0]
+    monkeypatch.setattr(common, 'now_steady_ns', lambda: now[0])
+    t = common.Throttle(node, period_s=2.0)
+    t.warn('watchdog', 'input zeroed')
+    t.warn('watchdog', 'input zeroed')          # held back ...
+    t.info('watchdog-released', 'back')         # ... but another key is not
+    now[0] = 2 * 10**9
+    t.warn('watchdog', 'input zeroed')          # ... and said with its count a period on
+    lines = [ln for ln in capfd.readouterr().err.splitlines() if 'throttle_test' in ln]
+    assert [(ln.split(']')[0] + ']', ln.split(': ', 1)[1]) for ln in lines] == [
+        ('[WARN]', 'input zeroed'), ('[INFO]', 'back'),
+        ('[WARN]', 'input zeroed (1 more since the last report)')]

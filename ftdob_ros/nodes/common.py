@@ -124,7 +124,7 @@ class ParameterSet:
 
 
 class Throttle:
-    """Log a warning at most once per ``period_s`` per key (wall clock)."""
+    """Log at most once per ``period_s`` per key (wall clock), counting what it held back."""
 
     def __init__(self, node: Node, period_s: float = 2.0):
         self.node = node
@@ -133,15 +133,26 @@ class Throttle:
         self.suppressed = {}
 
     def warn(self, key: str, message: str):
+        text = self._due(key, message)
+        if text is not None:
+            self.node.get_logger().warning(text)
+
+    def info(self, key: str, message: str):
+        # (its own call: rclpy's logger refuses two severities from one line of code)
+        text = self._due(key, message)
+        if text is not None:
+            self.node.get_logger().info(text)
+
+    def _due(self, key, message):
+        """``message`` (with the count held back) if ``key`` may log now, else None."""
         now = now_steady_ns()
         last = self._last.get(key)
         if last is None or now - last >= self.period_ns:
             n = self.suppressed.pop(key, 0)
-            extra = f' ({n} more since the last report)' if n else ''
-            self.node.get_logger().warning(message + extra)
             self._last[key] = now
-        else:
-            self.suppressed[key] = self.suppressed.get(key, 0) + 1
+            return message + (f' ({n} more since the last report)' if n else '')
+        self.suppressed[key] = self.suppressed.get(key, 0) + 1
+        return None
 
 
 # realtime: a message stamped further ahead of the node's clock is rejected
