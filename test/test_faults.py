@@ -179,10 +179,14 @@ def test_plant_restart_resets_observer_and_controller(graph):
     g.start_all()
     g.run_for(3.0)
     g.outage('plant', 1.5)               # longer than reset_gap_s = 0.5
-    g.run_for(4.0)
+
+    def reset_seen():
+        return any('observer restarted' in ln for ln in g.log('observer')) and \
+            any('dropping buffered inputs' in ln for ln in g.log('controller'))
+    # DDS discovery of the restarted plant can take seconds on a loaded host
+    assert g.run_for(30.0, check=reset_seen), (g.log('observer')[-5:], g.log('controller')[-5:])
+    g.run_for(2.0)
     stop_cleanly(g)
-    assert any('observer restarted' in ln for ln in g.log('observer'))
-    assert any('dropping buffered inputs' in ln for ln in g.log('controller'))
     run = read_run(g.bag)
     assert np.isfinite(run.d_hat).all() and np.isfinite(run.u).all()
 
