@@ -196,9 +196,10 @@ def test_lockstep_holds_when_a_node_stops_answering(graph):
                              sets=['plant.lockstep_timeout_s=0.5'])
     g = graph(params)
     g.start_all()
-    g.run_for(3.0)
+    # the run is going (discovery on a loaded host can take seconds) before the kill
+    assert g.run_for(30.0, check=lambda: _storage_size(g) > 300 * 300), g.log('plant')[-5:]
     g.kill('controller')
-    assert g.run_for(10.0, check=lambda: any('no command for sample' in ln
+    assert g.run_for(30.0, check=lambda: any('no command for sample' in ln
                                              for ln in g.log('plant'))), g.log('plant')[-5:]
     held = [ln for ln in g.log('plant') if 'no command for sample' in ln][0]
     k_held = int(held.split('no command for sample ')[1].split()[0])
