@@ -6,7 +6,9 @@ checked on a scripted clock (the real one is measured by the benchmark, never as
 import pytest
 
 from ftdob_ros.core.metrics import percentile
+from ftdob_ros.graph.bench_graph import host_round_trips
 from ftdob_ros.graph.bench_graph import host_wakeups
+from ftdob_ros.graph.bench_graph import round_trip_layouts
 from ftdob_ros.graph.bench_graph import report
 
 PERIOD = 2_000_000  # 500 Hz
@@ -68,6 +70,20 @@ def test_report_shows_the_host_floor():
     text = report(figures)
     assert 'host floor  500 Hz' in text and '5.00 % of its periods' in text
     assert '1.20 % of its wake-ups late' in text
+
+
+def test_round_trip_probe_measures_and_leaves_the_affinity_alone():
+    import os
+    mine = os.sched_getaffinity(0)
+    layouts = round_trip_layouts()
+    assert layouts['one_core'][0] == layouts['one_core'][1]
+    for cores in layouts.values():
+        r = host_round_trips(cores, n=50)
+        assert 0.0 < r['p50_us'] <= r['p99_us'], r   # (how fast: the bench's, not a test's)
+        assert os.sched_getaffinity(0) == mine
+    text = report({'lockstep': {}, 'runs': {}, 'realtime': {}, 'tracking': {}, 'host': {},
+                   'host_round_trip': {'two_cores': {'p50_us': 70.0, 'p99_us': 180.0}}})
+    assert 'host round trip, two cores: one byte' in text and 'p50 70.0 us' in text
 
 
 def test_report_of_some_sections_and_missing_figures():

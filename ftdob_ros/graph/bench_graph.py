@@ -10,12 +10,17 @@
   publishing a state to receiving its command at the plant (p50, p99);
 - tracking: Me of a realtime run against the lockstep one (10 s each);
 - host: the floor this machine sets, before any node runs: the fraction of periods in which
-  a bare Python loop, alone, does not wake within half a period of its due time.
+  a bare Python loop, alone, does not wake within half a period of its due time; and the
+  round trip of one byte between two bare processes over pipes (each hop of the graph wakes
+  a waiting process, as each half of this round trip does).
 """
 
 from __future__ import annotations
 
+import os
 import statistics
+import subprocess
+import sys
 import time
 
 from ftdob_ros.core.metrics import percentile
@@ -79,6 +84,57 @@ def host_wakeups(hz: float, duration_s: float = 5.0, *, clock=time.monotonic_ns,
             'lag_max_ms': lags[-1] * 1e-6}
 
 
+# the echo side of host_round_trips: answer each byte at once, stop at end of input
+_ECHO = ('import os\n'
+         'while True:\n'
+         '    b = os.read(0, 1)\n'
+         '    if not b:\n'
+         '        break\n'
+         '    os.write(1, b)\n')
+
+
+def host_round_trips(cores, n: int = 2000, *, clock=time.perf_counter_ns) -> dict:
+    """
+    One byte sent to a bare echo process over a pipe and read back, ``n`` times in a row
+    (after 100 not counted), this process on ``cores[0]`` and the echo on ``cores[1]``: the
+    round trip's p50 and p99 [us]. No ROS and no other work: two process wake-ups, which
+    each hop of the graph pays too (a lockstep step is three hops in a row: plant, observer,
+    controller, plant). On one core a wake-up is a context switch; across cores the waiting
+    core has to be woken.
+    """
+    mine = os.sched_getaffinity(0)
+    echo = subprocess.Popen([sys.executable, '-c', _ECHO], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, bufsize=0)
+    w, r = echo.stdin.fileno(), echo.stdout.fileno()
+    trips = []
+    try:
+        os.sched_setaffinity(echo.pid, {cores[1]})
+        os.sched_setaffinity(0, {cores[0]})
+        for i in range(n + 100):
+            t0 = clock()
+            os.write(w, b'x')
+            if os.read(r, 1) != b'x':
+                raise RuntimeError('the echo process of the round-trip probe died')
+            if i >= 100:
+                trips.append(clock() - t0)
+    finally:
+        os.sched_setaffinity(0, mine)
+        echo.stdin.close()
+        echo.wait(10.0)
+        echo.stdout.close()
+    trips.sort()
+    return {'p50_us': percentile(trips, 50) * 1e-3, 'p99_us': percentile(trips, 99) * 1e-3}
+
+
+def round_trip_layouts() -> dict:
+    """{'one_core': (a, a), 'two_cores': (a, b)} on the cores this process may use."""
+    cores = sorted(os.sched_getaffinity(0))
+    out = {'one_core': (cores[0], cores[0])}
+    if len(cores) > 1:
+        out['two_cores'] = (cores[0], cores[1])
+    return out
+
+
 SECTIONS = ('host', 'lockstep', 'realtime', 'loaded', 'tracking')
 STAT_KEYS = ('late_fraction', 'late_after_late_tick_fraction', 'latency_p50_ms',
              'latency_p99_ms')
@@ -116,6 +172,12 @@ def run(args, say=print) -> dict:
             runs = [host_wakeups(hz, duration) for _ in range(repeats)]
             out['host'][str(hz)] = _medians(runs, runs[0])
             out['runs'][f'host_{hz}'] = runs
+        say(f'host: a two-process round trip, {repeats} x 2000 ...')
+        out['host_round_trip'] = {}
+        for layout, cores in round_trip_layouts().items():
+            trips = [host_round_trips(cores) for _ in range(repeats)]
+            out['host_round_trip'][layout] = _medians(trips, trips[0])
+            out['runs'][f'round_trip_{layout}'] = trips
     if 'lockstep' in only:
         for key, compose in (('steps_per_s', False), ('composed_steps_per_s', True)):
             say(f'lockstep, {"composed" if compose else "4 processes"}, {repeats} x '
@@ -177,6 +239,10 @@ def report(f: dict) -> str:
                      f'{100 * r["late_fraction"]:.2f} % of its periods, '
                      f'{100 * r["late_wakeup_fraction"]:.2f} % of its wake-ups late (lag p99 '
                      f'{r["lag_p99_ms"]:.3f} ms, max {r["lag_max_ms"]:.1f} ms)')
+    for layout, r in f.get('host_round_trip', {}).items():
+        lines.append(f'  host round trip, {layout.replace("_", " "):<9}: one byte to a bare '
+                     f'process and back over pipes, p50 {r["p50_us"]:.1f} us, '
+                     f'p99 {r["p99_us"]:.1f} us')
     if 'realtime_loaded' in f:
         r = f['realtime_loaded']['1000']
         n = f['realtime_loaded']['busy_processes']
