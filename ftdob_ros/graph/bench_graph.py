@@ -119,8 +119,12 @@ def host_round_trips(cores, n: int = 2000, *, clock=time.perf_counter_ns) -> dic
                 trips.append(clock() - t0)
     finally:
         os.sched_setaffinity(0, mine)
-        echo.stdin.close()
-        echo.wait(10.0)
+        echo.stdin.close()       # end of input: the echo stops ...
+        try:
+            echo.wait(10.0)
+        except subprocess.TimeoutExpired:
+            echo.kill()          # ... or is stopped
+            echo.wait()
         echo.stdout.close()
     trips.sort()
     return {'p50_us': percentile(trips, 50) * 1e-3, 'p99_us': percentile(trips, 99) * 1e-3}
