@@ -83,13 +83,13 @@ def test_diagnostics_conditions_do_not_hide_or_clear_each_other():
     diag.set_phase('realtime at 500 Hz')
     diag.fault('publishers /joint_commands', common.WARN, '2 publishers on /joint_commands')
     diag.fault('watchdog', common.ERROR, 'watchdog: input zeroed')
-    diag.clear('watchdog')      # the commands are back: the other condition stays
+    assert diag.clear('watchdog')   # the commands are back: the other condition stays
     last = node.sent[-1]
     assert last.level == common.WARN and last.message == '2 publishers on /joint_commands'
     values = {kv.key: kv.value for kv in last.values}
     assert values['phase'] == 'realtime at 500 Hz' and values['state'] == 'warn'
     n = len(node.sent)
-    diag.clear('watchdog')      # clearing what is not raised publishes nothing
+    assert not diag.clear('watchdog')   # clearing what is not raised publishes nothing
     diag.fault('publishers /joint_commands', common.WARN, '2 publishers on /joint_commands')
     assert len(node.sent) == n
     diag.clear('publishers /joint_commands')

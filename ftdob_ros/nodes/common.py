@@ -351,10 +351,12 @@ class Diagnostics:
             self.faults[key] = (level, message)
             self._changed()
 
-    def clear(self, key: str):
-        """The named condition ``key`` is over (no-op if it was not raised)."""
-        if self.faults.pop(key, None) is not None:
-            self._changed()
+    def clear(self, key: str) -> bool:
+        """The named condition ``key`` is over; whether it had been raised (else a no-op)."""
+        if self.faults.pop(key, None) is None:
+            return False
+        self._changed()
+        return True
 
     def _changed(self):
         if (self.level, self.message) != self._shown:

@@ -213,9 +213,8 @@ class ControllerNode(common.GraphNode):
         d_hat = 0.0
         if s_est is not None and stamp - s_est <= timeout:
             d_hat = self.estimates[s_est]
-            if 'estimate' in self.diag.faults:
-                self.get_logger().info('disturbance estimates are back')
-                self.diag.clear('estimate')
+            if self.diag.clear('estimate'):
+                self.throttle.info('estimate back', 'disturbance estimates are back')
         else:
             self.diag.fault('estimate', common.WARN, 'no fresh disturbance estimate: d_hat = 0')
             self.throttle.warn('estimate', f'no disturbance estimate newer than '
@@ -226,7 +225,8 @@ class ControllerNode(common.GraphNode):
         if s_ref is not None and stamp - s_ref <= to_ns(self.params['reference_timeout_s']):
             ref = advance(self.refs[s_ref], seconds(stamp - s_ref))
             self._hold = None
-            self.diag.clear('reference')
+            if self.diag.clear('reference'):
+                self.throttle.info('reference back', 'the reference is back')
         else:
             if self._hold is None:
                 self._hold = y[0]

@@ -254,9 +254,8 @@ class PlantNode(common.GraphNode):
         if self._last_cmd is not None and \
                 now - self._last_cmd[2] <= to_ns(self.params['command_timeout_s']):
             u = self._last_cmd[0]
-            if 'watchdog' in self.diag.faults:
-                self.throttle.info('watchdog-released', 'commands are back: watchdog released')
-                self.diag.clear('watchdog')
+            if self.diag.clear('watchdog'):
+                self.throttle.info('watchdog back', 'commands are back: watchdog released')
         elif self._last_cmd is not None or self.k > 1000:
             self.throttle.warn('watchdog', f'no command for {self.params["command_timeout_s"]:g}'
                                            f' s: input set to zero (watchdog)')
