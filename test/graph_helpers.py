@@ -31,6 +31,12 @@ def run_graph(tmp_path, domain_id, *, scenario='dc_motor', observer='ftdob', dur
     return result, read_run(bag)
 
 
+def endless_params(lockstep, sets=()):
+    """The dc_motor scenario's node parameters (ftdob) without a duration: the test stops it."""
+    return apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=lockstep,
+                           duration=0.0, sets=list(sets))
+
+
 def sim_series(scenario, observer, duration):
     """The offline result of the same configuration, as arrays."""
     return get_scenario(scenario).simulate(observer, duration=duration)
@@ -97,17 +103,36 @@ class Graph:
         self.down.add(name)
         self.procs[name].kill()
 
+    def assert_alive(self):
+        """Every node not killed on purpose is running."""
+        for name, p in self.procs.items():
+            assert p.running or name in self.down, f'{name} died:\n' + \
+                '\n'.join(self.log(name)[-10:])
+
     def run_for(self, seconds, check=None):
         """Let the graph run while every node not killed on purpose stays alive."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            for name, p in self.procs.items():
-                assert p.running or name in self.down, f'{name} died:\n' + \
-                    '\n'.join(self.log(name)[-10:])
+            self.assert_alive()
             if check is not None and check():
                 return True
             time.sleep(0.05)
         return False
+
+    def recorded_bytes(self):
+        """The size of the recording so far (the recorder flushes every 0.2 s)."""
+        files = list(self.bag.glob('*.mcap'))
+        return files[0].stat().st_size if files else 0
+
+    def wait_recording(self, more_bytes=300 * 300, deadline_s=30.0):
+        """
+        Run until the recording has grown by ``more_bytes`` (about 300 samples): the graph is
+        going. DDS discovery on a loaded host can take seconds, and the plant starts only
+        once the graph is there.
+        """
+        target = self.recorded_bytes() + more_bytes
+        assert self.run_for(deadline_s, check=lambda: self.recorded_bytes() > target), \
+            'the recording did not grow:\n' + '\n'.join(self.log('plant')[-5:])
 
     def outage(self, name, seconds):
         """Kill ``name``, wait, start it again; returns the wall times [ns] of both."""
@@ -160,20 +185,20 @@ class ProbeNode:
             rclpy.try_shutdown(context=self.context)
             raise
 
-    def spin_until(self, predicate, deadline_s: float, step_s: float = 0.05) -> bool:
+    def spin_until(self, predicate, deadline_s: float) -> bool:
         """Spin until ``predicate()`` is true (True) or the deadline passed (False)."""
         end = time.monotonic() + deadline_s
         while time.monotonic() < end:
             if predicate():
                 return True
-            self.executor.spin_once(timeout_sec=step_s)
+            self.executor.spin_once(timeout_sec=0.05)
         return predicate()
 
-    def spin_for(self, seconds: float, check=None, step_s: float = 0.02):
+    def spin_for(self, seconds: float, check=None):
         """Spin for ``seconds``, calling ``check()`` (which may assert) between spins."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=step_s)
+            self.executor.spin_once(timeout_sec=0.02)
             if check is not None:
                 check()
 

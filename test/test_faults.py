@@ -13,8 +13,7 @@ from ftdob_ros import topics
 from ftdob_ros.bag.reader import header_stamp
 from ftdob_ros.bag.reader import read_messages
 from ftdob_ros.bag.reader import read_run
-from ftdob_ros.graph import config
-from ftdob_ros.graph.bringup import apply_overrides
+from graph_helpers import endless_params
 from graph_helpers import Graph
 
 pytestmark = pytest.mark.graph
@@ -23,10 +22,7 @@ RATE = 500.0  # realtime rate this 2-core machine sustains with five processes a
 
 
 def realtime_params(**sets):
-    extra = [f'plant.rate_hz={RATE}'] + \
-        [f'{k}={v}' for k, v in sets.items()]
-    return apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
-                           duration=0.0, sets=extra)
+    return endless_params(False, [f'plant.rate_hz={RATE}'] + [f'{k}={v}' for k, v in sets.items()])
 
 
 def windows(run, t0_ns, t1_ns):
@@ -37,7 +33,7 @@ BOUND = 60.0          # [rad] the tracking error of the loop without stalls stay
 STALL_NS = 50_000_000  # a gap in a stream longer than this is a host stall
 
 
-def stall_allowance(bag, params, t0_ns, t1_ns):
+def stall_allowance(msgs, params, t0_ns, t1_ns):
     """
     The tracking error [rad] host stalls alone can explain in [t0 - 2 s, t1): while the
     plant, the controller or the reference stands, the reference runs on (at up to its top
@@ -48,7 +44,6 @@ def stall_allowance(bag, params, t0_ns, t1_ns):
     """
     ref = params['reference']
     top_speed = 2.0 * math.pi * ref['frequency'] * ref['amplitude']
-    msgs = read_messages(bag)
     gaps = []
     for topic in (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE):
         s = np.array(sorted({header_stamp(m) for m in msgs.get(topic, [])}), dtype=np.int64)
@@ -78,11 +73,6 @@ def graph(tmp_path, domain_id):
         g.stop_all()
 
 
-def _storage_size(g):
-    files = list(g.bag.glob('*.mcap'))
-    return files[0].stat().st_size if files else 0
-
-
 def stop_cleanly(g):
     codes = g.stop_all()
     assert all(c == 0 for c in codes.values()), codes
@@ -91,6 +81,7 @@ def stop_cleanly(g):
 def test_observer_killed_and_restarted(graph):
     g = graph(realtime_params())
     g.start_all()
+    g.wait_recording()
     g.run_for(6.0)                       # the loop settles after the start transient
 
     def warnings():
@@ -105,9 +96,11 @@ def test_observer_killed_and_restarted(graph):
     seen = backs()  # (the start of the run may have said it already)
     assert g.run_for(30.0, check=lambda: backs() > seen)
     t_found = time.time_ns()
+    warned = len(warnings()) - warned_before   # (those of the outage only)
     g.run_for(6.0)
     stop_cleanly(g)
     run = read_run(g.bag)
+    msgs = read_messages(g.bag)
     e, u = np.abs(run.e), run.u
     assert np.isfinite(e).all() and np.isfinite(u).all()
     # one reference period (2 s) per window: a statistic over a full period does not depend
@@ -116,19 +109,18 @@ def test_observer_killed_and_restarted(graph):
     outage = windows(run, t_kill + 200_000_000, t_back)
     after = windows(run, t_found + 3_000_000_000, t_found + 5_000_000_000)
     # the controller kept controlling without the observer: commands all through the outage
-    commands = {header_stamp(m) for m in read_messages(g.bag)['/joint_commands']}
+    commands = {header_stamp(m) for m in msgs['/joint_commands']}
     out_stamps = run.t_ns[outage]
     assert outage.sum() > 0.5 * RATE
     assert np.mean([s in commands for s in out_stamps]) > 0.8
     assert np.max(np.abs(np.diff(u[outage]))) > 0.0
     # said so, throttled: about one warning per 2 s while the estimates were missing
-    warned = len(warnings()) - warned_before
     assert 0 < warned <= 2 + (t_found - t_kill) / 2e9, (warned, t_found - t_kill)
     # bounded throughout, but for what the host's stalls explain (a stall of a node is not
     # the controller's doing; 0.5 s at the reference's top speed is 157 rad)
     for name, w, t0, t1 in (('outage', outage, t_kill + 200_000_000, t_back),
                             ('after', after, t_found + 3_000_000_000, t_found + 5_000_000_000)):
-        allowed = BOUND + stall_allowance(g.bag, g.params, t0, t1)
+        allowed = BOUND + stall_allowance(msgs, g.params, t0, t1)
         assert e[w].max() < allowed, (name, e[w].max(), allowed)
     # the restarted observer estimates again, about as well as before the kill. Measured on
     # the estimate, which the observer owns: the tracking error of this realtime loop follows
@@ -148,7 +140,8 @@ def test_observer_killed_and_restarted(graph):
 def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     g = graph(realtime_params(**{'plant.command_timeout_s': 0.05}))
     g.start_all()
-    g.run_for(4.0)
+    g.wait_recording()
+    g.run_for(2.0)
 
     def released():
         return sum('watchdog released' in ln for ln in g.log('plant'))
@@ -177,14 +170,16 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
 def test_plant_restart_resets_observer_and_controller(graph):
     g = graph(realtime_params())
     g.start_all()
-    g.run_for(3.0)
-    g.outage('plant', 1.5)               # longer than reset_gap_s = 0.5
+    g.wait_recording()
 
-    def reset_seen():
-        return any('observer restarted' in ln for ln in g.log('observer')) and \
-            any('dropping buffered inputs' in ln for ln in g.log('controller'))
+    def resets():
+        return (sum('observer restarted' in ln for ln in g.log('observer')),
+                sum('dropping buffered inputs' in ln for ln in g.log('controller')))
+    before = resets()   # (a host stall longer than reset_gap_s resets them too)
+    g.outage('plant', 1.5)               # longer than reset_gap_s = 0.5
     # DDS discovery of the restarted plant can take seconds on a loaded host
-    assert g.run_for(30.0, check=reset_seen), (g.log('observer')[-5:], g.log('controller')[-5:])
+    assert g.run_for(30.0, check=lambda: all(a > b for a, b in zip(resets(), before))), \
+        (g.log('observer')[-5:], g.log('controller')[-5:])
     g.run_for(2.0)
     stop_cleanly(g)
     run = read_run(g.bag)
@@ -192,22 +187,18 @@ def test_plant_restart_resets_observer_and_controller(graph):
 
 
 def test_lockstep_holds_when_a_node_stops_answering(graph):
-    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=0.0,
-                             sets=['plant.lockstep_timeout_s=0.5'])
-    g = graph(params)
+    g = graph(endless_params(True, ['plant.lockstep_timeout_s=0.5']))
     g.start_all()
-    # the run is going (discovery on a loaded host can take seconds) before the kill
-    assert g.run_for(30.0, check=lambda: _storage_size(g) > 300 * 300), g.log('plant')[-5:]
+    g.wait_recording()       # the run is going before the kill
+
+    def holds():
+        return [ln for ln in g.log('plant') if 'no command for sample' in ln]
+    seen = len(holds())      # (a slow start holds at sample 0; a lost sample holds too)
     g.kill('controller')
-    assert g.run_for(30.0, check=lambda: any('no command for sample' in ln
-                                             for ln in g.log('plant'))), g.log('plant')[-5:]
-    held = [ln for ln in g.log('plant') if 'no command for sample' in ln][0]
-    k_held = int(held.split('no command for sample ')[1].split()[0])
-    size_held = _storage_size(g)
+    assert g.run_for(30.0, check=lambda: len(holds()) > seen), g.log('plant')[-5:]
+    k_held = int(holds()[seen].split('no command for sample ')[1].split()[0])
     g.start('controller')
-    # DDS discovery of the new controller can take seconds on a loaded host
-    assert g.run_for(30.0, check=lambda: _storage_size(g) > size_held + 300 * 300), \
-        'the run did not go on after the controller came back'
+    g.wait_recording()       # the run goes on with the new controller
     stop_cleanly(g)
     stamps = sorted({header_stamp(m) for m in read_messages(g.bag)['/joint_states']})
     # every sample is there once: nothing was skipped while the plant held ...

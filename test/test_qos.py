@@ -13,9 +13,8 @@ from sensor_msgs.msg import JointState
 
 from ftdob_ros import topics
 from ftdob_ros.core.timebase import header_ns
-from ftdob_ros.graph import config
-from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.nodes import common
+from graph_helpers import endless_params
 from graph_helpers import Graph
 from graph_helpers import ProbeNode
 
@@ -33,9 +32,7 @@ DATA = {
 
 
 def _graph(tmp_path, domain_id, lockstep):
-    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'),
-                             lockstep=lockstep, duration=0.0)
-    return Graph(tmp_path, domain_id, params, record=False)
+    return Graph(tmp_path, domain_id, endless_params(lockstep), record=False)
 
 
 @pytest.mark.parametrize('lockstep', [True, False], ids=['lockstep', 'realtime'])
