@@ -1,6 +1,7 @@
 """Every kind of bad message published into a running graph: rejected, counted, survived."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -11,9 +12,8 @@ from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from ftdob_ros.bag.reader import read_messages
-from ftdob_ros.graph import config
-from ftdob_ros.graph.bringup import apply_overrides
 from ftdob_ros.nodes import qos
+from graph_helpers import endless_params
 from graph_helpers import Graph
 from graph_helpers import ProbeNode
 
@@ -34,17 +34,16 @@ def joint_state(stamp_ns, name=('motor_joint',), position=(0.0,), velocity=(0.0,
 
 
 def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
-    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
-                             duration=0.0, sets=['plant.rate_hz=500.0'])
-    g = Graph(tmp_path, domain_id, params)
+    g = Graph(tmp_path, domain_id, endless_params(False, ['plant.rate_hz=500.0']))
     g.start_all()
     probe = ProbeNode('bad_input_test')
     node = probe.node
-    status = {}
+    status, heard_at = {}, {}
 
     def on_diag(msg):
         for st in msg.status:
             status[st.name] = {kv.key: kv.value for kv in st.values}
+            heard_at[st.name] = time.monotonic()
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.DIAGNOSTICS)
     pub_state = node.create_publisher(JointState, '/joint_states', qos.DATA_PUB)
@@ -52,15 +51,18 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     pub_ref = node.create_publisher(JointTrajectory, '/reference', qos.DATA_PUB)
     pub_est = node.create_publisher(AccelStamped, '/disturbance_estimate', qos.DATA_PUB)
 
-    def alive():
-        for name, p in g.procs.items():
-            assert p.running, f'{name} died:\n' + '\n'.join(g.log(name)[-15:])
-
     def spin_for(seconds):
-        probe.spin_for(seconds, check=alive)
+        probe.spin_for(seconds, check=g.assert_alive)
 
+    # the graph's subscribers of each topic, and the recorder (DDS discovery on a loaded
+    # host can take seconds: a message sent before the match is lost)
+    subscribers = {pub_state: 3, pub_cmd: 2, pub_ref: 2, pub_est: 2}
     try:
-        spin_for(5.0)
+        g.wait_recording()  # the graph is going
+        assert probe.spin_until(lambda: all(p.get_subscription_count() >= n
+                                            for p, n in subscribers.items()), 30.0), \
+            {p.topic_name: p.get_subscription_count() for p in subscribers}
+        spin_for(1.0)       # the plant has started; the second publisher is seen
         now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
         for _ in range(20):   # every kind of bad message, several times
             t = now()
@@ -95,7 +97,13 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
             est.accel.angular.z = INF
             pub_est.publish(est)
             spin_for(0.1)
-        spin_for(3.0)       # diagnostics at 1 Hz carry the counts
+        # the counts: a status each node sent at least a diagnostics period (1 s) after the
+        # last bad message
+        t_last = time.monotonic()
+        nodes = ('observer', 'controller', 'plant')
+        assert probe.spin_until(lambda: all(heard_at.get(n, 0.0) > t_last + 1.1 for n in nodes),
+                                30.0), heard_at
+        g.assert_alive()
     finally:
         probe.close()
         codes = g.stop_all()
