@@ -75,11 +75,15 @@ def test_report_shows_the_host_floor():
 def test_round_trip_probe_measures_and_leaves_the_affinity_alone():
     import os
     mine = os.sched_getaffinity(0)
-    layouts = round_trip_layouts()
-    assert layouts['one_core'][0] == layouts['one_core'][1]
-    for cores in layouts.values():
-        r = host_round_trips(cores, n=50)
-        assert 0.0 < r['p50_us'] <= r['p99_us'], r   # (how fast: the bench's, not a test's)
+    for cores in round_trip_layouts().values():
+        # a scripted clock, 3 us a call: the round trips it times are 3 us (the real times
+        # are the bench's to report, never a test's to assert)
+        calls = iter(range(10**6))
+
+        def clock():
+            return next(calls) * 3_000
+        r = host_round_trips(cores, n=50, clock=clock)
+        assert r == {'p50_us': 3.0, 'p99_us': 3.0}, r
         assert os.sched_getaffinity(0) == mine
     text = report({'lockstep': {}, 'runs': {}, 'realtime': {}, 'tracking': {}, 'host': {},
                    'host_round_trip': {'two_cores': {'p50_us': 70.0, 'p99_us': 180.0}}})

@@ -26,14 +26,14 @@ DURATION = 0.3
 
 def _lose_first(monkeypatch, cls, name, stamp_of, wanted=lambda self: True):
     """Patch cls.name (before the nodes subscribe) to drop the first delivery of LOST_NS;
-    returns the list of its deliveries of LOST_NS (True: dropped)."""
+    returns the list of its deliveries of LOST_NS (the first one dropped)."""
     seen = []
     deliver = getattr(cls, name)
 
     def lossy(self, msg):
         if stamp_of(msg) == LOST_NS and wanted(self):
-            seen.append(not seen)
-            if seen[-1]:
+            seen.append(msg)
+            if len(seen) == 1:
                 return None
         return deliver(self, msg)
 
@@ -44,7 +44,7 @@ def _lose_first(monkeypatch, cls, name, stamp_of, wanted=lambda self: True):
 def _run_and_check(tmp_path, domain_id, seen):
     _, run = run_graph(tmp_path, domain_id, observer='eso', duration=DURATION, compose=True,
                        sets=['plant.lockstep_timeout_s=0.2'])
-    assert seen[:1] == [True], 'the message to lose never came'
+    assert seen, 'the message to lose never came'
     assert len(seen) >= 2, 'the lost message was never sent again'
     assert_same_trajectories(run, sim_series('dc_motor', 'eso', DURATION))
 
