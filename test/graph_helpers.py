@@ -134,10 +134,18 @@ class Graph:
         assert self.run_for(deadline_s, check=lambda: self.recorded_bytes() > target), \
             'the recording did not grow:\n' + '\n'.join(self.log('plant')[-5:])
 
-    def outage(self, name, seconds):
-        """Kill ``name``, wait, start it again; returns the wall times [ns] of both."""
+    def outage(self, name, seconds, noticed=None):
+        """
+        Kill ``name``, wait ``seconds``, start it again; returns the wall times [ns] of both.
+        With ``noticed``, the wait starts once ``noticed()`` is true (up to 30 s): a node
+        killed hard can stall its peers: a test run saw the plant and the reference stand for
+        1.0 s twice after a kill, which fits Fast DDS's shared-memory port health check
+        (healthy_check_timeout_ms, 1000 by default). An outage counts while the rest runs.
+        """
         t_kill = time.time_ns()
         self.kill(name)
+        if noticed is not None:
+            assert self.run_for(30.0, check=noticed), f'the graph did not notice {name} gone'
         self.run_for(seconds)
         t_back = time.time_ns()
         self.start(name)

@@ -33,31 +33,36 @@ BOUND = 60.0          # [rad] the tracking error of the loop without stalls stay
 STALL_NS = 50_000_000  # a gap in a stream longer than this is a host stall
 
 
+def stream_gaps(msgs, topic_names, t0_ns, t1_ns):
+    """The gaps longer than STALL_NS in the stamps of ``topic_names`` within [t0, t1),
+    merged across the topics (one stall of the host shows in several): [(start, end)]."""
+    gaps = []
+    for topic in topic_names:
+        s = np.array(sorted({header_stamp(m) for m in msgs.get(topic, [])}), dtype=np.int64)
+        s = s[(s >= t0_ns) & (s < t1_ns)]
+        gaps += [(a, b) for a, b in zip(s[:-1], s[1:]) if b - a > STALL_NS]
+    merged = []
+    for a, b in sorted(gaps):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    return merged
+
+
 def stall_allowance(msgs, params, t0_ns, t1_ns):
     """
     The tracking error [rad] host stalls alone can explain in [t0 - 2 s, t1): while the
     plant, the controller or the reference stands, the reference runs on (at up to its top
     speed), and the loop wins the distance back over about a reference period. The gaps
-    longer than STALL_NS in /joint_states, /joint_commands or /reference are merged across
-    the topics (one stall of the host shows in all three) and count in full, with a margin
-    of 1.5 for the catch-up under input saturation.
+    in /joint_states, /joint_commands or /reference (``stream_gaps``) count in full, with
+    a margin of 1.5 for the catch-up under input saturation.
     """
     ref = params['reference']
     top_speed = 2.0 * math.pi * ref['frequency'] * ref['amplitude']
-    gaps = []
-    for topic in (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE):
-        s = np.array(sorted({header_stamp(m) for m in msgs.get(topic, [])}), dtype=np.int64)
-        s = s[(s >= t0_ns - 2_000_000_000) & (s < t1_ns)]
-        gaps += [(a, b) for a, b in zip(s[:-1], s[1:]) if b - a > STALL_NS]
-    stalled, end = 0, None
-    for a, b in sorted(gaps):   # the length of the union of the gaps
-        if end is None or a > end:
-            stalled += b - a
-            end = b
-        elif b > end:
-            stalled += b - end
-            end = b
-    return 1.5 * top_speed * int(stalled) * 1e-9
+    gaps = stream_gaps(msgs, (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE),
+                       t0_ns - 2_000_000_000, t1_ns)
+    return 1.5 * top_speed * sum(int(b - a) for a, b in gaps) * 1e-9
 
 
 @pytest.fixture
@@ -87,7 +92,7 @@ def test_observer_killed_and_restarted(graph):
     def warnings():
         return [ln for ln in g.log('controller') if 'controlling with d_hat = 0' in ln]
     warned_before = len(warnings())      # (the start, before the first estimate, may warn)
-    t_kill, t_back = g.outage('observer', 2.0)
+    t_kill, t_back = g.outage('observer', 2.0, noticed=lambda: len(warnings()) > warned_before)
     # DDS discovery of the restarted observer can take seconds on a loaded host: the
     # recovery is measured from when the controller has its estimates again
 
@@ -143,27 +148,33 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     g.wait_recording()
     g.run_for(2.0)
 
-    def released():
-        return sum('watchdog released' in ln for ln in g.log('plant'))
-    seen = released()  # (a host stall before the kill may have tripped the watchdog)
-    t_kill, t_back = g.outage('controller', 1.5)
+    def count(text):
+        return sum(text in ln for ln in g.log('plant'))
+    # (a host stall before the kill may have tripped the watchdog)
+    zeroed, seen = count('input set to zero (watchdog)'), count('watchdog released')
+    t_kill, t_back = g.outage('controller', 1.5,
+                              noticed=lambda: count('input set to zero (watchdog)') > zeroed)
     # DDS discovery of the restarted controller can take seconds on a loaded host: the
     # recovery is measured from when the plant has its commands again
-    assert g.run_for(30.0, check=lambda: released() > seen), g.log('plant')[-5:]
+    assert g.run_for(30.0, check=lambda: count('watchdog released') > seen), g.log('plant')[-5:]
     t_found = time.time_ns()
     g.run_for(3.0)
     stop_cleanly(g)
-    assert any('input set to zero (watchdog)' in ln for ln in g.log('plant'))
     # JointState.effort of sample k is the input the plant applied over the interval before
-    eff = {header_stamp(m): m.effort[0] for m in read_messages(g.bag)['/joint_states']}
+    msgs = read_messages(g.bag)
+    eff = {header_stamp(m): m.effort[0] for m in msgs['/joint_states']}
     stamps = np.array(sorted(eff))
     applied = np.array([eff[s] for s in stamps])
     dead = (stamps > t_kill + 150_000_000) & (stamps < t_back)  # 50 ms timeout + slack
     assert dead.sum() > 100 and (applied[dead] == 0.0).all()
-    # controlled again: a host stall longer than the 50 ms timeout trips the watchdog for
-    # its length, nothing else does
-    alive_again = (stamps > t_found) & (stamps < t_found + 2_000_000_000)
-    assert alive_again.sum() > 0.5 * RATE * 2.0
+    # controlled again, but while the controller stands: a stall of the restarted controller
+    # longer than the 50 ms timeout (CI saw 117 + 225 ms, 1.5 s after it first answered)
+    # trips the watchdog for its length, rightly
+    t1 = t_found + 2_000_000_000
+    alive_again = (stamps > t_found) & (stamps < t1)
+    for a, b in stream_gaps(msgs, (topics.JOINT_COMMANDS,), t_found, t1):
+        alive_again &= ~((stamps > a) & (stamps <= b + 50_000_000))
+    assert alive_again.sum() > 0.5 * RATE * 1.0, alive_again.sum()
     assert (applied[alive_again] != 0.0).mean() > 0.9
 
 
