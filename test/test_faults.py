@@ -13,6 +13,11 @@ from ftdob_ros import topics
 from ftdob_ros.bag.reader import header_stamp
 from ftdob_ros.bag.reader import read_messages
 from ftdob_ros.bag.reader import read_run
+from ftdob_ros.core import params as P
+from ftdob_ros.core.simulator import observe
+from ftdob_ros.core.timebase import seconds
+from ftdob_ros.core.timebase import to_ns
+from ftdob_ros.nodes.common import read_joint
 from graph_helpers import endless_params
 from graph_helpers import Graph
 
@@ -65,6 +70,27 @@ def stall_allowance(msgs, params, t0_ns, t1_ns):
     return 1.5 * top_speed * sum(int(b - a) for a, b in gaps) * 1e-9
 
 
+def core_estimates(msgs, observer_params, stamps):
+    """
+    d_hat [rad/s^2] of the core observer fed the recorded /joint_states with ``stamps``, in
+    order, through the node's own steps (read_joint, observe): started fresh at the first, and
+    restarted where the stamps jump by more than ``reset_gap_s``, as the node's StreamGuard does.
+    """
+    p = P.check_types('observer', observer_params)
+    observer = P.build_observer(p)
+    gap_ns = to_ns(p['reset_gap_s'])
+    states = {header_stamp(m): m for m in msgs[topics.JOINT_STATES]}
+    out, last = [], None
+    for stamp in stamps:
+        values, _kind, why = read_joint(states[stamp], p['joint_name'],
+                                        ('position', 'velocity', 'effort'))
+        assert values is not None, why
+        dt = None if last is None or stamp - last > gap_ns else seconds(stamp - last)
+        out.append(observe(observer, values[:2], values[2], dt))
+        last = stamp
+    return np.array(out)
+
+
 @pytest.fixture
 def graph(tmp_path, domain_id):
     graphs = []
@@ -110,7 +136,6 @@ def test_observer_killed_and_restarted(graph):
     assert np.isfinite(e).all() and np.isfinite(u).all()
     # one reference period (2 s) per window: a statistic over a full period does not depend
     # on where in the sine the window starts
-    before = windows(run, t_kill - 2_000_000_000, t_kill)
     outage = windows(run, t_kill + 200_000_000, t_back)
     after = windows(run, t_found + 3_000_000_000, t_found + 5_000_000_000)
     # the controller kept controlling without the observer: commands all through the outage
@@ -127,19 +152,31 @@ def test_observer_killed_and_restarted(graph):
                             ('after', after, t_found + 3_000_000_000, t_found + 5_000_000_000)):
         allowed = BOUND + stall_allowance(msgs, g.params, t0, t1)
         assert e[w].max() < allowed, (name, e[w].max(), allowed)
-    # the restarted observer estimates again, about as well as before the kill. Measured on
-    # the estimate, which the observer owns: the tracking error of this realtime loop follows
-    # the scheduling stalls of the shared host (a 100 ms stall at the reference's 314 rad/s
-    # is 31 rad), which came and went independently of the observer in CI runs. Medians: a
-    # stall disturbs a few dozen samples of a window, not its median (RMS ratios after/before
-    # ranged 0.7-2.1 over 11 runs, median ratios 0.65-1.47 over 10).
+    # the observer is the paper's observer on the states it received, before the kill and
+    # after the restart: each process's estimates are those of the core observer fed the same
+    # recorded samples, started fresh from the first it answered, to the last bit
+    d_hat_of = {header_stamp(m): m.accel.angular.z for m in msgs[topics.DISTURBANCE_ESTIMATE]}
+    answered = np.array(sorted(d_hat_of), dtype=np.int64)
+    for name, mine in (('first', answered < t_kill), ('restarted', answered > t_back)):
+        stamps = answered[mine]
+        assert stamps.size > 0.5 * RATE, (name, stamps.size)
+        got = np.array([d_hat_of[s] for s in stamps.tolist()])
+        expected = core_estimates(msgs, g.params['observer'], stamps.tolist())
+        bad = np.flatnonzero(got != expected)
+        assert bad.size == 0, (name, bad.size, stamps.size, got[bad[0]], expected[bad[0]])
+    # ... and after the restart it estimates about as well as an observer that missed no
+    # sample since. Judged against that observer on the same run, not against the window
+    # before the kill: the estimate error follows the run's motion, which the host's stalls
+    # change (a CI run's window before the kill had a median error of 23 rad/s^2, against the
+    # 57-62 of local runs and the 62 of ftdob sim; the run after the restart had 61)
+    states = np.array(sorted({header_stamp(m) for m in msgs[topics.JOINT_STATES]}))
+    every = states[states >= stamps[0]].tolist()
+    ideal = dict(zip(every, core_estimates(msgs, g.params['observer'], every)))
     assert np.isfinite(run.d_hat[after]).all()
-    est = np.abs(run.d_hat - run.d)
-    est_before, est_after = np.median(est[before]), np.median(est[after])
-    assert est_after < 2.0 * est_before + 10.0, (est_before, est_after)
-    # and it explains most of the disturbance (an observer that is not back gives ~|d|)
-    assert est_after < 0.5 * np.median(np.abs(run.d[after])), \
-        (est_after, np.median(np.abs(run.d[after])))
+    est = np.median(np.abs(run.d_hat - run.d)[after])
+    est_ideal = np.median(np.abs(np.array([ideal[s] for s in run.t_ns[after].tolist()])
+                                 - run.d[after]))
+    assert est < 1.5 * est_ideal + 5.0, (est, est_ideal)
 
 
 def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
