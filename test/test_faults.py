@@ -36,6 +36,7 @@ def windows(run, t0_ns, t1_ns):
 
 BOUND = 60.0          # [rad] the tracking error of the loop without stalls stays below this
 STALL_NS = 50_000_000  # a gap in a stream longer than this is a host stall
+SETTLE_NS = 3_000_000_000  # an observer replay's start transient is over by then (< 1e-8)
 
 
 def stream_gaps(msgs, topic_names, t0_ns, t1_ns):
@@ -128,7 +129,7 @@ def test_observer_killed_and_restarted(graph):
     assert g.run_for(30.0, check=lambda: backs() > seen)
     t_found = time.time_ns()
     warned = len(warnings()) - warned_before   # (those of the outage only)
-    g.run_for(6.0)
+    g.run_for(8.0)
     stop_cleanly(g)
     run = read_run(g.bag)
     msgs = read_messages(g.bag)
@@ -154,16 +155,21 @@ def test_observer_killed_and_restarted(graph):
         assert e[w].max() < allowed, (name, e[w].max(), allowed)
     # the observer is the paper's observer on the states it received, before the kill and
     # after the restart: each process's estimates are those of the core observer fed the same
-    # recorded samples, started fresh from the first it answered, to the last bit
+    # recorded states. The replay starts fresh at the process's first estimate in the bag,
+    # which need not be its first: the recorder may match a restarted publisher late and then
+    # gets only the last DATA_DEPTH samples (in one CI run, 2.8 s late, which lost a restarted
+    # observer's first 250 estimates). The difference of the start dies out (by 50-100x per
+    # 0.5 s in local bags, under 1e-8 rad/s^2 after 3 s): compared from SETTLE_NS on
     d_hat_of = {header_stamp(m): m.accel.angular.z for m in msgs[topics.DISTURBANCE_ESTIMATE]}
     answered = np.array(sorted(d_hat_of), dtype=np.int64)
     for name, mine in (('first', answered < t_kill), ('restarted', answered > t_back)):
         stamps = answered[mine]
-        assert stamps.size > 0.5 * RATE, (name, stamps.size)
-        got = np.array([d_hat_of[s] for s in stamps.tolist()])
-        expected = core_estimates(msgs, g.params['observer'], stamps.tolist())
-        bad = np.flatnonzero(got != expected)
-        assert bad.size == 0, (name, bad.size, stamps.size, got[bad[0]], expected[bad[0]])
+        replay = core_estimates(msgs, g.params['observer'], stamps.tolist())
+        settled = stamps >= stamps[0] + SETTLE_NS
+        assert settled.sum() > 0.5 * RATE, (name, settled.sum())
+        got = np.array([d_hat_of[s] for s in stamps[settled].tolist()])
+        diff = np.abs(got - replay[settled])
+        assert diff.max() < 1e-6, (name, diff.max(), int(np.argmax(diff)), settled.sum())
     # ... and after the restart it estimates about as well as an observer that missed no
     # sample since. Judged against that observer on the same run, not against the window
     # before the kill: the estimate error follows the run's motion, which the host's stalls

@@ -5,7 +5,8 @@ The data publishers (/joint_states, /joint_commands, /reference, the estimates,
 /true_disturbance) are reliable, KEEP_LAST 1000 and TRANSIENT_LOCAL: a reliable subscriber
 (the recorder, ``ftdob bringup``'s summary) gets every sample as long as it stays within
 1000 samples of the writer, and one that matches a few samples late (a recorder started
-with the graph) still gets the first ones. /clock and /diagnostics are reliable and volatile.
+with the graph) still gets the first ones; one that matches a restarted node more than 1000
+samples late gets the last 1000. /clock and /diagnostics are reliable and volatile.
 
 The graph's own data subscribers (observer, controller, plant) are best effort and volatile:
 - they match a driver that publishes best effort (SensorDataQoS) as well as a reliable one;
