@@ -176,7 +176,8 @@ def test_observer_killed_and_restarted(graph):
     # change (a CI run's window before the kill had a median error of 23 rad/s^2, against the
     # 57-62 of local runs and the 62 of ftdob sim; the run after the restart had 61)
     states = np.array(sorted({header_stamp(m) for m in msgs[topics.JOINT_STATES]}))
-    every = states[states >= stamps[0]].tolist()
+    restarted_from = answered[answered > t_back][0]   # its first estimate in the bag
+    every = states[states >= restarted_from].tolist()
     ideal = dict(zip(every, core_estimates(msgs, g.params['observer'], every)))
     assert np.isfinite(run.d_hat[after]).all()
     est = np.median(np.abs(run.d_hat - run.d)[after])
