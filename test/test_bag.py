@@ -396,6 +396,11 @@ start = time.monotonic()
 k = 0
 while True:
     t_ns, t = k * 1_000_000, k * 1e-3
+    # the samples begun, counted before the writes: a write may flush, and a kill between
+    # that and a count written after would leave the bag one sample ahead of the count
+    progress.seek(0)
+    progress.write(f'{k + 1:12d}\n')
+    progress.flush()
     bag.write(T.JOINT_STATES, t_ns, tb.state_cdr(t_ns, np.sin(w * t - 0.05), 0.0, 0.0))
     bag.write(T.TRUE_DISTURBANCE, t_ns, tb.accel_cdr(t_ns, 1.0))
     bag.write(T.DISTURBANCE_ESTIMATE, t_ns, tb.accel_cdr(t_ns, 1.0 - np.exp(-t)))
@@ -403,9 +408,6 @@ while True:
                                                   -w * w * np.sin(w * t)))
     bag.write(T.JOINT_COMMANDS, t_ns, tb.command_cdr(t_ns, np.cos(w * t)))
     k += 1
-    progress.seek(0)
-    progress.write(f'{k:12d}\n')
-    progress.flush()
     pause = start + k * 1e-3 - time.monotonic()
     if pause > 0:
         time.sleep(pause)
@@ -413,7 +415,8 @@ while True:
 
 
 def _record_and_kill(path, storage, samples=2000, deadline_s=60.0):
-    """Record in a child process, SIGKILL it after ``samples`` samples; returns the count."""
+    """Record in a child process, SIGKILL it after ``samples`` samples; returns how many it
+    had begun to write (the bag holds at most that many)."""
     child = subprocess.Popen([sys.executable, '-c', CHILD, str(path), storage,
                               str(Path(__file__).parent)], cwd=REPO,
                              stderr=subprocess.PIPE, text=True)
