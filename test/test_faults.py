@@ -202,7 +202,7 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     # recovery is measured from when the plant has its commands again
     assert g.run_for(30.0, check=lambda: count('watchdog released') > seen), g.log('plant')[-5:]
     t_found = time.time_ns()
-    g.run_for(3.0)
+    g.run_for(4.0)
     stop_cleanly(g)
     # JointState.effort of sample k is the input the plant applied over the interval before
     msgs = read_messages(g.bag)
@@ -211,15 +211,33 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     applied = np.array([eff[s] for s in stamps])
     dead = (stamps > t_kill + 150_000_000) & (stamps < t_back)  # 50 ms timeout + slack
     assert dead.sum() > 100 and (applied[dead] == 0.0).all()
-    # controlled again, but while the controller stands: a stall of the restarted controller
-    # longer than the 50 ms timeout (CI saw 117 + 225 ms, 1.5 s after it first answered)
-    # trips the watchdog for its length, rightly
-    t1 = t_found + 2_000_000_000
-    alive_again = (stamps > t_found) & (stamps < t1)
+    # controlled again: from the release on, the plant applies the restarted controller's
+    # commands: the input it applied over each sample is a command (saturated) the controller
+    # sent for a state of the last 0.5 s (the plant applies the newest command it received,
+    # which answers an older state when delivery lags). Not "a non-zero input": a controller
+    # that has no reference yet holds the position, and a motor the watchdog stopped is held
+    # with u = 0.0 exactly (CI: 0.8 s of exact zeros, then 1.3 s under 0.02 V, until the
+    # restarted controller matched /reference). Left out: the stalls of the restarted
+    # controller longer than the timeout, which trip the watchdog rightly (CI saw 117 + 225
+    # ms, 1.5 s after it first answered), and the time before its first command in the bag
+    # (the recorder may match it late and keep only the last DATA_DEPTH samples)
+    plant = P.build_plant(g.params['plant'])[0]
+    timeout_ns = to_ns(g.params['plant']['command_timeout_s'])
+    commands = sorted((header_stamp(m), plant.saturate(m.effort[0]))
+                      for m in msgs[topics.JOINT_COMMANDS] if header_stamp(m) > t_back)
+    c_stamps = np.array([c[0] for c in commands], dtype=np.int64)
+    c_u = np.array([c[1] for c in commands])
+    t1 = t_found + 3_000_000_000
+    alive_again = (stamps > max(t_found, c_stamps[0] + timeout_ns)) & (stamps < t1)
     for a, b in stream_gaps(msgs, (topics.JOINT_COMMANDS,), t_found, t1):
-        alive_again &= ~((stamps > a) & (stamps <= b + 50_000_000))
+        alive_again &= ~((stamps > a) & (stamps <= b + timeout_ns))
     assert alive_again.sum() > 0.5 * RATE * 1.0, alive_again.sum()
-    assert (applied[alive_again] != 0.0).mean() > 0.9
+
+    def a_command(k):
+        recent = (c_stamps < stamps[k]) & (c_stamps >= stamps[k] - 500_000_000)
+        return bool(np.any(c_u[recent] == applied[k]))
+    driven = [a_command(k) for k in np.flatnonzero(alive_again)]
+    assert np.mean(driven) > 0.9, (np.mean(driven), len(driven))
 
 
 def test_plant_restart_resets_observer_and_controller(graph):
