@@ -215,9 +215,9 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     # commands: the input it applied over each sample is a command (saturated) the controller
     # sent for a state of the last 0.5 s (the plant applies the newest command it received,
     # which answers an older state when delivery lags). Not "a non-zero input": a controller
-    # that has no reference yet holds the position, and a motor the watchdog stopped is held
-    # with u = 0.0 exactly (CI: 0.8 s of exact zeros, then 1.3 s under 0.02 V, until the
-    # restarted controller matched /reference). Left out: the stalls of the restarted
+    # that has no reference yet holds the position, and the law holding a motor at rest gives
+    # u = 0.0 exactly for d_hat = 0 (a CI run's restarted controller sent 0.8 s of exact
+    # zeros, then 1.3 s under 0.02 V, before it tracked again). Left out: the stalls of the
     # controller longer than the timeout, which trip the watchdog rightly (CI saw 117 + 225
     # ms, 1.5 s after it first answered), and the time before its first command in the bag
     # (the recorder may match it late and keep only the last DATA_DEPTH samples)
