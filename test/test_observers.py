@@ -158,3 +158,31 @@ def test_bad_samples_are_refused_and_change_nothing(x, u, dt, name):
     with pytest.raises(ValueError, match=rf'^{name}\b'):
         obs.update(x, u, dt)
     assert (obs.state.tolist(), obs.estimate) == before
+
+
+@pytest.mark.parametrize('kind', ['ftdob', 'ldob', 'eso'])
+def test_a_late_start_is_forgotten(kind):
+    """
+    Two observers fed the same samples of a closed-loop run, one started fresh 0.25-2 s
+    later: from 3 s after the later start they agree to 1e-8 rad/s^2 (after starting up to
+    240 rad/s^2 apart). The fault test compares a restarted observer node with a replay
+    that starts where the bag does, which may be after the node's start.
+    """
+    from ftdob_ros.core import params as P
+    from ftdob_ros.core.scenarios import get_scenario
+    from ftdob_ros.core.simulator import observe
+    scenario = get_scenario('dc_motor')
+    dt = 0.002  # the fault test's 500 Hz
+    sim = scenario.simulate(kind, dt=dt, duration=6.0)
+    params = scenario.node_params(kind, dt=dt)['observer']
+
+    def estimates(k0):
+        observer = P.build_observer(params)
+        return np.array([observe(observer, sim.y[k], sim.effort[k], None if k == k0 else dt)
+                         for k in range(k0, sim.t_ns.size)])
+    first = estimates(0)
+    assert np.array_equal(first, sim.d_hat)   # the same steps as the simulator's
+    for k0 in (125, 500, 1000):
+        late = estimates(k0)
+        settled = np.arange(late.size) * dt >= 3.0
+        assert np.abs(late - first[k0:])[settled].max() < 1e-8, (k0, late[0] - first[k0])
