@@ -18,6 +18,7 @@ from ftdob_ros.core.simulator import observe
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes.common import read_joint
+from ftdob_ros.nodes.common import StreamGuard
 from graph_helpers import endless_params
 from graph_helpers import Graph
 
@@ -36,7 +37,7 @@ def windows(run, t0_ns, t1_ns):
 
 BOUND = 60.0          # [rad] the tracking error of the loop without stalls stays below this
 STALL_NS = 50_000_000  # a gap in a stream longer than this is a host stall
-SETTLE_NS = 3_000_000_000  # an observer replay's start transient is over by then (< 1e-8)
+SETTLE_NS = 3_000_000_000  # a late-started observer agrees by then (test_observers: < 1e-8)
 
 
 def stream_gaps(msgs, topic_names, t0_ns, t1_ns):
@@ -74,19 +75,21 @@ def stall_allowance(msgs, params, t0_ns, t1_ns):
 def core_estimates(msgs, observer_params, stamps):
     """
     d_hat [rad/s^2] of the core observer fed the recorded /joint_states with ``stamps``, in
-    order, through the node's own steps (read_joint, observe): started fresh at the first, and
-    restarted where the stamps jump by more than ``reset_gap_s``, as the node's StreamGuard does.
+    order, through the node's own steps (read_joint, its StreamGuard, observe): started fresh
+    at the first, and again where the guard sees a restart of the source.
     """
     p = P.check_types('observer', observer_params)
     observer = P.build_observer(p)
-    gap_ns = to_ns(p['reset_gap_s'])
+    guard = StreamGuard(to_ns(p['reset_gap_s']))
     states = {header_stamp(m): m for m in msgs[topics.JOINT_STATES]}
     out, last = [], None
     for stamp in stamps:
         values, _kind, why = read_joint(states[stamp], p['joint_name'],
                                         ('position', 'velocity', 'effort'))
         assert values is not None, why
-        dt = None if last is None or stamp - last > gap_ns else seconds(stamp - last)
+        verdict, why = guard.check(stamp, rx_ns=stamp)   # (received on time)
+        assert verdict in ('new', 'reset'), (verdict, why)
+        dt = None if last is None or verdict == 'reset' else seconds(stamp - last)
         out.append(observe(observer, values[:2], values[2], dt))
         last = stamp
     return np.array(out)
@@ -158,8 +161,9 @@ def test_observer_killed_and_restarted(graph):
     # recorded states. The replay starts fresh at the process's first estimate in the bag,
     # which need not be its first: the recorder may match a restarted publisher late and then
     # gets only the last DATA_DEPTH samples (in one CI run, 2.8 s late, which lost a restarted
-    # observer's first 250 estimates). The difference of the start dies out (by 50-100x per
-    # 0.5 s in local bags, under 1e-8 rad/s^2 after 3 s): compared from SETTLE_NS on
+    # observer's first 250 estimates). The difference of the start dies out (under 1e-8
+    # rad/s^2 after 3 s, test_observers::test_a_late_start_is_forgotten): compared from
+    # SETTLE_NS on
     d_hat_of = {header_stamp(m): m.accel.angular.z for m in msgs[topics.DISTURBANCE_ESTIMATE]}
     answered = np.array(sorted(d_hat_of), dtype=np.int64)
     for name, mine in (('first', answered < t_kill), ('restarted', answered > t_back)):
@@ -232,11 +236,10 @@ def test_controller_killed_watchdog_zeroes_input_then_restart(graph):
     for a, b in stream_gaps(msgs, (topics.JOINT_COMMANDS,), t_found, t1):
         alive_again &= ~((stamps > a) & (stamps <= b + timeout_ns))
     assert alive_again.sum() > 0.5 * RATE * 1.0, alive_again.sum()
-
-    def a_command(k):
-        recent = (c_stamps < stamps[k]) & (c_stamps >= stamps[k] - 500_000_000)
-        return bool(np.any(c_u[recent] == applied[k]))
-    driven = [a_command(k) for k in np.flatnonzero(alive_again)]
+    # the commands for the states of the last 0.5 s before each sample: c_u[lo:hi]
+    lo = np.searchsorted(c_stamps, stamps - 500_000_000)
+    hi = np.searchsorted(c_stamps, stamps)
+    driven = [applied[k] in c_u[lo[k]:hi[k]] for k in np.flatnonzero(alive_again)]
     assert np.mean(driven) > 0.9, (np.mean(driven), len(driven))
 
 
