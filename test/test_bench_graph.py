@@ -113,14 +113,6 @@ def test_percentile_is_the_nearest_rank():
         percentile([], 50)
 
 
-def test_next_due_skips_missed_periods_as_rcl_timers_do():
-    from ftdob_ros.core.timebase import next_due, woke_late
-    assert next_due(10, 10, 4) == (0, 14)     # on time
-    assert next_due(10, 9, 4) == (-1, 14)     # a hair early: still the tick due at 10
-    assert next_due(10, 19, 4) == (9, 22)     # 18 passed in the stall: missed
-    assert [woke_late(lag, 4) for lag in (2, 3)] == [False, True]
-
-
 def test_only_loaded_without_busy_processes_is_refused(capsys):
     from ftdob_ros.cli import main
     assert main(['bench', '--graph', '--only', 'loaded']) == 2

@@ -252,9 +252,10 @@ def at_stamps(t_ns, stamps_ns, points):
     one (``series.hold_at``) advanced to the sample by ``advance``. Returns (x1d, exact),
     ``exact`` marking the samples that had their own point.
     """
-    r, idx, exact = hold_at(t_ns, stamps_ns, points)
-    h = (np.asarray(t_ns, dtype=np.int64) - np.asarray(stamps_ns, dtype=np.int64)[idx]) / NS_PER_S
-    return advance(r.T, h)[0], exact
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    r, idx, exact = hold_at(t_ns, stamps, points)
+    return advance(r.T, (t_ns - stamps[idx]) / NS_PER_S)[0], exact
 
 
 def make_reference(kind: str, **kwargs) -> Reference:
