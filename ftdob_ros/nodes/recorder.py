@@ -37,6 +37,7 @@ from ftdob_ros.core import builders
 from ftdob_ros.core import params as P
 from ftdob_ros.nodes import clocks
 from ftdob_ros.nodes import qos
+from ftdob_ros.nodes.diagnostics import ERROR
 from ftdob_ros.nodes.graph_node import GraphNode
 
 
@@ -144,14 +145,16 @@ class RecorderNode(GraphNode):
             if not infos:
                 continue
             msgtype = topics.MSG_TYPES.get(topic) or infos[0].topic_type
+            # the one name the topic goes by here: namespace and remaps applied, as the
+            # publishers' lookup above and the subscription below resolve it
+            name = self.resolve_topic_name(topic)
             try:
                 cls = message_class(msgtype)
-                self.writer.add_topic(topic, msgtype, [to_rosbags_qos(i.qos_profile)
-                                                       for i in infos])
+                self.writer.add_topic(name, msgtype, [to_rosbags_qos(i.qos_profile)
+                                                      for i in infos])
             except (ValueError, ImportError, AttributeError) as err:
-                self.throttle.warn(f'type {topic}', f'cannot record {topic} ({msgtype}): {err}')
+                self.throttle.warn(f'type {topic}', f'cannot record {name} ({msgtype}): {err}')
                 continue
-            name = self.resolve_topic_name(topic)
             self.subscription(
                 cls, topic, lambda raw, t=name: self._on_message(t, raw),
                 compatible_qos([i.qos_profile for i in infos]), raw=True)
@@ -173,7 +176,12 @@ class RecorderNode(GraphNode):
     def _on_message(self, topic, raw):
         if not self.active:
             return  # configured, not recording
-        self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
+        try:
+            self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
+        except BagError as err:   # (the storage failed: a full disk, a removed directory)
+            self.diag.fault('storage', ERROR, f'cannot write {topic}: {err}')
+            self.throttle.warn('storage', f'cannot write {topic}: {err}')
+            return
         self.received += 1
         self.diag.count_in(topic)
 
