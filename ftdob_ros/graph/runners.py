@@ -45,6 +45,7 @@ PLANT_TOPICS = {topics.JOINT_STATES, topics.TRUE_DISTURBANCE, topics.JOINT_DISTU
                 topics.CLOCK}
 RECORDER_START_S = 30.0   # longest wait for the recorder to subscribe before the plant
 CATCH_UP_S = 3.0          # longest a consumer may go without progress after the run
+ENV_KEYS = ('ROS_AUTOMATIC_DISCOVERY_RANGE', launcher.PROFILES_VAR)
 
 
 @dataclass
@@ -104,26 +105,45 @@ class Session:
         self.namespace, self.joints, self.args = run.namespace, run.joints, args
 
     def __enter__(self):
-        # the domain goes to this context only (in os.environ it would become every later
-        # bringup's domain in this process: private_domain_id prefers $ROS_DOMAIN_ID)
+        # the variables this context reads at init (discovery on this host, the transport
+        # profile), given back on exit; the domain goes to the context only (in os.environ
+        # it would become every later bringup's domain: private_domain_id prefers it)
+        self._env = {k: os.environ.get(k) for k in ENV_KEYS}
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         launcher.use_transport_profile(os.environ)
-        self.flag, self._old = _interrupted()
         self.context = Context()
-        rclpy.init(args=self.args, context=self.context, domain_id=self.domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = Monitor(self.context, collect=self.collect, say=self.say,
-                               namespace=self.namespace, joints=self.joints)
-        self.executor = make_executor(self.context)
-        self.executor.add_node(self.monitor.node)
+        self.monitor = None
+        self._old = {}
+        try:
+            rclpy.init(args=self.args, context=self.context, domain_id=self.domain,
+                       signal_handler_options=SignalHandlerOptions.NO)
+            self.monitor = Monitor(self.context, collect=self.collect, say=self.say,
+                                   namespace=self.namespace, joints=self.joints)
+            self.executor = make_executor(self.context)
+            self.executor.add_node(self.monitor.node)
+        except BaseException:
+            self._close()
+            raise
         self._never = Future()
+        # last: a failed start leaves the caller's SIGINT handler (and Ctrl-C) as it was
+        self.flag, self._old = _interrupted()
         return self
 
     def __exit__(self, *exc):
+        self._close()
+
+    def _close(self):
         for s, h in self._old.items():
             signal.signal(s, h)
-        self.monitor.node.destroy_node()
+        self._old = {}
+        if self.monitor is not None:
+            self.monitor.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+        for key, value in self._env.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
     def spin(self, timeout_s=0.05):
         """Spin the monitor (and, composed, the nodes) once."""
