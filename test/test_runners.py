@@ -1,14 +1,19 @@
-"""bringup's Session: what it changes in this process, and that it gives it back."""
+"""bringup's runners: what they change in this process, and that they give it back."""
 
 import os
 import signal
 
 import pytest
 from rclpy._rclpy_pybind11 import RCLError
+import rclpy.logging
+from rclpy.logging import LoggingSeverity
 
 from ftdob_ros.graph import launcher
+from ftdob_ros.graph.bringup import bringup
+from ftdob_ros.graph.runners import logger_levels
 from ftdob_ros.graph.runners import Run
 from ftdob_ros.graph.runners import Session
+from graph_helpers import endless_params
 
 
 def _run(tmp_path, domain_id):
@@ -37,3 +42,25 @@ def test_a_session_gives_back_sigint_and_the_environment(tmp_path, domain_id, mo
         session.spin(0.01)
     assert signal.getsignal(signal.SIGINT) is before
     assert launcher.PROFILES_VAR not in os.environ
+
+
+def test_logger_levels_give_each_logger_its_own_level_back():
+    rclpy.logging.set_logger_level('ftdob_test.a', LoggingSeverity.DEBUG)
+    with logger_levels(['ftdob_test.a', 'ftdob_test.b'], LoggingSeverity.WARN):
+        assert rclpy.logging.get_logger_effective_level('ftdob_test.a') == LoggingSeverity.WARN
+        assert rclpy.logging.get_logger_effective_level('ftdob_test.b') == LoggingSeverity.WARN
+    assert rclpy.logging.get_logger_level('ftdob_test.a') == LoggingSeverity.DEBUG
+    assert rclpy.logging.get_logger_level('ftdob_test.b') == LoggingSeverity.UNSET
+
+
+@pytest.mark.graph
+def test_a_quiet_composed_bringup_leaves_the_process_log_levels(domain_id, capfd):
+    default = rclpy.logging.get_logger_effective_level('ftdob_test.other')
+    params = endless_params(True)
+    result = bringup(params, duration=0.2, compose=True, quiet=True, domain_id=domain_id,
+                     say=lambda _text: None, timeout_s=60.0)
+    assert result['code'] == 0, result['summary']
+    logged = capfd.readouterr().err
+    assert '[observer]' not in logged   # quiet: the nodes' info lines are held back
+    assert rclpy.logging.get_logger_effective_level('ftdob_test.other') == default
+    assert rclpy.logging.get_logger_level('observer') == LoggingSeverity.UNSET

@@ -9,6 +9,8 @@ recorder last.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from contextlib import ExitStack
 from dataclasses import dataclass
 import os
 from pathlib import Path
@@ -18,6 +20,9 @@ import time
 
 import rclpy
 from rclpy.context import Context
+from rclpy.logging import get_logger_level
+from rclpy.logging import LoggingSeverity
+from rclpy.logging import set_logger_level
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -211,6 +216,19 @@ class Session:
                 return
 
 
+@contextmanager
+def logger_levels(names, level):
+    """Set the loggers ``names`` to ``level`` meanwhile; give each its own level back."""
+    before = {n: get_logger_level(n) for n in names}
+    try:
+        for n in names:
+            set_logger_level(n, level)
+        yield
+    finally:
+        for n, old in before.items():
+            set_logger_level(n, old)
+
+
 class CpuMeter:
     """
     The CPU each node process uses while the plant runs, as a fraction of one core.
@@ -319,18 +337,22 @@ def _wait_for_recorder(session, procs, say):
 
 def run_composed(run: Run):
     """Run every node in this process, on the session's executor."""
-    # the nodes log on this process's console: --quiet keeps their warnings and errors only
-    args = run.ros_args() + (['--log-level', 'warn'] if run.quiet else [])
     say = run.say
     nodes = {}
     codes = {}
     failed = []
     names = node_names(run.record)
     wall = 0.0
-    with Session(run, args=args) as session:
+    with Session(run, args=run.ros_args()) as session, ExitStack() as stack:
         for name in names:
             nodes[name] = NODE_CLASSES[name](context=session.context)
             session.executor.add_node(nodes[name])
+        if run.quiet:
+            # the nodes log on this process's console: --quiet keeps their warnings and
+            # errors only (their own loggers, for the run; ``--log-level`` would set the
+            # process's default level for good)
+            stack.enter_context(logger_levels(
+                [n.get_logger().name for n in nodes.values()], LoggingSeverity.WARN))
         transitions = LocalTransitions(nodes)
         meter = CpuMeter({'composed': lambda: sum(os.times()[:2])}, session.monitor)
         try:
