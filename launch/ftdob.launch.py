@@ -30,7 +30,6 @@ not installed.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 PACKAGE = 'ftdob_ros'
@@ -49,20 +48,11 @@ def node_names(record: bool) -> list[str]:
 
 def default_params_file() -> str:
     """Find the installed share/ftdob_ros/config/dc_motor.yaml (the source tree's, uninstalled)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        from ament_index_python.packages import PackageNotFoundError
-    except ImportError:
-        share = None
-    else:
-        try:
-            share = get_package_share_directory(PACKAGE)
-        except (PackageNotFoundError, OSError):  # not installed, or no AMENT_PREFIX_PATH
-            share = None
-    if share is None:
-        # installed, this file is share/ftdob_ros/launch/: config/ is its sibling either way
-        share = str(Path(__file__).resolve().parent.parent)
-    return os.path.join(share, 'config', DEFAULT_CONFIG)
+    from ftdob_ros.graph import config
+
+    found = config.share_path('config', DEFAULT_CONFIG)
+    # installed, this file is share/ftdob_ros/launch/: config/ is its sibling either way
+    return str(found or Path(__file__).resolve().parent.parent / 'config' / DEFAULT_CONFIG)
 
 
 def _parse_bool(name: str, text: str) -> bool:

@@ -102,6 +102,44 @@ def test_package_xml_parses_without_warnings():
     package.validate()
 
 
+# the rosdep key of each third-party module the package imports (ROS packages are their own
+# key); ruamel, lz4 and zstd (backports, or compression from Python 3.14) are rosbags' own
+# dependencies, which pip installs with it
+ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib':
+               'python3-matplotlib', 'rosbags': 'python3-rosbags-pip',
+               'ruamel': 'python3-rosbags-pip', 'lz4': 'python3-rosbags-pip',
+               'backports': 'python3-rosbags-pip', 'compression': 'python3-rosbags-pip'}
+# not runtime dependencies: the launch file's (ros2 launch brings them) and `ftdob bench`'s
+# python-control (requirements-dev.txt)
+NOT_EXEC = {'launch', 'launch_ros', 'control'}
+
+
+def _imported_modules(paths) -> set:
+    """Return the top-level module of every import in the files (function-local ones too)."""
+    found = set()
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split('.')[0])
+    return found
+
+
+def test_every_imported_package_is_an_exec_depend():
+    from catkin_pkg.package import parse_package
+
+    package = parse_package(str(ROOT / 'package.xml'))
+    declared = {d.name for d in package.exec_depends}
+    files = list((ROOT / PACKAGE).rglob('*.py')) + list((ROOT / 'launch').glob('*.py'))
+    imported = _imported_modules(files) - set(sys.stdlib_module_names) - {PACKAGE, '__future__'}
+    needed = {ROSDEP_KEYS.get(m, m) for m in imported - NOT_EXEC}
+    assert needed <= declared, f'imported but not in package.xml: {sorted(needed - declared)}'
+    unknown = {m for m in imported if m not in ROSDEP_KEYS and m not in NOT_EXEC and
+               not m.startswith(('rcl', 'ament_')) and not m.endswith(('_msgs', '_srvs'))}
+    assert not unknown, f'modules of no known ROS package or rosdep key: {sorted(unknown)}'
+
+
 def test_colcon_identifies_a_ros_ament_python_package(install):
     from colcon_core.package_identification import get_package_identification_extensions
     from colcon_core.package_identification import identify
