@@ -1,9 +1,11 @@
-"""GraphNode's callbacks after a shutdown: quiet, as a SIGINT'd node must be."""
+"""GraphNode: callbacks quiet after a shutdown, as a SIGINT'd node must be; destroy."""
 
 import pytest
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Empty
 
 from ftdob_ros.nodes.reference import ReferenceNode
 
@@ -48,7 +50,30 @@ def test_a_publish_failing_after_shutdown_is_quiet_and_before_it_raises(node):
 
 def test_the_node_timers_and_subscriptions_are_wrapped(node):
     fired = []
-    timer = node.create_timer(10.0, lambda: fired.append(1))
+    timer = node.create_timer(10.0, lambda: fired.append('timer'))
+    sub = node.create_subscription(Empty, 'ftdob_test', lambda _msg: fired.append('sub'), 1)
+    timer.callback()
+    sub.callback(Empty())
+    assert fired == ['timer', 'sub']
     rclpy.try_shutdown(context=node.context)
     timer.callback()
-    assert fired == []
+    sub.callback(Empty())
+    assert fired == ['timer', 'sub']
+
+
+def test_a_destroyed_node_leaves_the_graph_at_once(domain_id):
+    ctx = Context()
+    rclpy.init(context=ctx, args=['--ros-args', '-p', 'lockstep:=false'])
+    try:
+        probe = Node('probe', context=ctx)
+        ref = ReferenceNode(context=ctx)
+        assert 'reference' in probe.get_node_names()
+        ref.destroy_node()
+        # no garbage collection in between: a reference kept by the caller is enough to
+        # keep a node whose state machine still holds its handle
+        assert 'reference' not in probe.get_node_names()
+        assert not [n for n, _ in probe.get_service_names_and_types()
+                    if n.startswith('/reference/') and 'state' in n]
+        probe.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -267,6 +267,18 @@ class GraphNode(LifecycleNode):
             out['last_latency_ms'] = f'{self.last_latency_ns * 1e-6:.3f}'
         return out
 
+    def destroy_node(self):
+        """
+        Destroy the node, its lifecycle state machine too.
+
+        rclpy's LifecycleNode leaves the state machine, which holds the node's handle, to the
+        garbage collector: until then the destroyed node stays in the graph, with its
+        lifecycle services, and a new node of the same name in this process gets the
+        ghost's requests (``ftdob bringup --compose`` followed by another bringup).
+        """
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     def drain(self, executor):
         """Take what has arrived after the spin stopped, before shutdown (own_signals)."""
 
