@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger
 
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_run
+from ftdob_ros.graph.bringup import bringup
 from graph_helpers import endless_params
 from graph_helpers import Graph
 from graph_helpers import ProbeNode
@@ -144,3 +145,24 @@ def test_observer_reset_answers_and_is_refused_when_inactive(run):
     assert run.reset.success and 'restarted' in run.reset.message
     assert any('restarted by ~/reset' in ln for ln in run.log)
     assert not run.reset_inactive.success and 'not active' in run.reset_inactive.message
+
+
+@pytest.mark.parametrize('compose', [False, True], ids=['processes', 'composed'])
+def test_a_node_that_fails_to_configure_fails_the_bringup_with_its_reason(tmp_path, domain_id,
+                                                                          compose):
+    bag = tmp_path / 'bag'
+    lines = []
+
+    def say(text):
+        # the bag directory appears after bringup's check: the recorder's configure refuses
+        bag.mkdir(exist_ok=True)
+        lines.append(text)
+
+    result = bringup(endless_params(True), duration=1.0, record=bag, compose=compose,
+                     domain_id=domain_id, say=say, timeout_s=60.0)
+    assert result['code'] != 0
+    assert result['failed'] == ['recorder'], lines
+    reasons = [ln for ln in lines if 'recorder failed to configure' in ln]
+    assert len(reasons) == 1 and 'exists already' in reasons[0], lines
+    # only the nodes that became active are deactivated: none here
+    assert not [ln for ln in lines if 'deactivate' in ln], lines

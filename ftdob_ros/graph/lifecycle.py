@@ -14,6 +14,7 @@ import time
 
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
+from rclpy._rclpy_pybind11 import RCLError
 
 from ftdob_ros.nodes.diagnostics import level_value
 
@@ -22,7 +23,11 @@ CALL_WAIT_S = 20.0      # a transition runs the node's configure or activate
 
 
 class TransitionError(RuntimeError):
-    """A node refused a transition (the message names the node and its reason)."""
+    """A node refused a transition (``node``; the message names it and its reason)."""
+
+    def __init__(self, node: str, message: str):
+        super().__init__(message)
+        self.node = node
 
 
 class ServiceTransitions:
@@ -53,18 +58,18 @@ class ServiceTransitions:
         end = time.monotonic() + SERVICE_WAIT_S
         while not client.service_is_ready():
             if time.monotonic() > end:
-                raise TransitionError(f'node {name}: no {client.srv_name} service after '
-                                      f'{SERVICE_WAIT_S:g} s')
+                raise TransitionError(name, f'node {name}: no {client.srv_name} service '
+                                            f'after {SERVICE_WAIT_S:g} s')
             self.session.spin(0.05)
         future = client.call_async(ChangeState.Request(transition=Transition(label=label)))
         end = time.monotonic() + CALL_WAIT_S
         while not future.done():
             if time.monotonic() > end:
-                raise TransitionError(f'node {name}: no answer to {label} within '
-                                      f'{CALL_WAIT_S:g} s')
+                raise TransitionError(name, f'node {name}: no answer to {label} within '
+                                            f'{CALL_WAIT_S:g} s')
             self.session.spin(0.05)
         if not future.result().success:
-            raise TransitionError(f'node {name} failed to {label}: {self._reason(name)}')
+            raise TransitionError(name, f'node {name} failed to {label}: {self._reason(name)}')
 
     def _reason(self, name):
         """Return the node's error status (it publishes why a transition failed)."""
@@ -87,24 +92,35 @@ class LocalTransitions:
     def change(self, name: str, label: str) -> None:
         """Run the transition ``label`` of node ``name``; TransitionError if it fails."""
         node = self.nodes[name]
-        ret = getattr(node, f'trigger_{label}')()
+        try:
+            ret = getattr(node, f'trigger_{label}')()
+        except RCLError as err:   # (a transition its state lacks: rclpy raises)
+            raise TransitionError(name, f'node {name} failed to {label}: {err}') from err
         if ret != type(ret).SUCCESS:
             fault = node.diag.faults.get('lifecycle')
-            raise TransitionError(f'node {name} failed to {label}: '
-                                  f'{fault[1] if fault else "see its log"}')
+            raise TransitionError(name, f'node {name} failed to {label}: '
+                                        f'{fault[1] if fault else "see its log"}')
 
 
-def bring_up(transitions, names, *, before_activate=lambda: None):
-    """Configure every node of ``names`` in order, then activate them in order."""
+def bring_up(transitions, names, *, before_activate=lambda: None, activated=None):
+    """
+    Configure every node of ``names`` in order, then activate them in order.
+
+    ``activated`` (a list) collects the nodes as they become active, so that after a
+    failed transition only those are brought down: a node that never got there has
+    nothing to deactivate, and would refuse.
+    """
+    activated = [] if activated is None else activated
     for name in names:
         transitions.change(name, 'configure')
     before_activate()
     for name in names:
         transitions.change(name, 'activate')
+        activated.append(name)
 
 
 def bring_down(transitions, names, say) -> list:
-    """Deactivate the nodes of ``names`` in reverse order; return those that refused."""
+    """Deactivate the (active) nodes of ``names`` in reverse order; return those that refused."""
     refused = []
     for name in reversed(list(names)):
         try:

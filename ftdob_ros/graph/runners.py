@@ -284,20 +284,21 @@ def run_processes(run: Run):
                                                    relay=None if run.quiet else say)
             transitions = ServiceTransitions(session)
             meter = CpuMeter({n: p.cpu_seconds for n, p in procs.items()}, session.monitor)
+            activated = []
             try:
                 bring_up(transitions, names, before_activate=lambda: _wait_for_recorder(
-                    session, procs, say) if run.record else None)
+                    session, procs, say) if run.record else None, activated=activated)
                 outcome, wall = session.wait(run.timeout_s, dead, tick=meter.tick)
             except TransitionError as err:
                 say(f'bringup: {err}')
-                failed.append(str(err).split()[1])   # (the node's name)
+                failed.append(err.node)
                 outcome = 'failed'
             cpu = meter.stop()
             if outcome == 'timeout':
                 failed.append('timeout')
             if outcome == 'complete':
                 session.catch_up(record=run.record)
-            failed += bring_down(transitions, [n for n in names if procs[n].running], say)
+            failed += bring_down(transitions, [n for n in activated if procs[n].running], say)
             stopped, killed = launcher.stop_graph(
                 procs, STOP_ORDER, say=lambda text: say(f'bringup: {text}'),
                 between=lambda: session.spin(0.01))
@@ -355,20 +356,21 @@ def run_composed(run: Run):
                 [n.get_logger().name for n in nodes.values()], LoggingSeverity.WARN))
         transitions = LocalTransitions(nodes)
         meter = CpuMeter({'composed': lambda: sum(os.times()[:2])}, session.monitor)
+        activated = []
         try:
             bring_up(transitions, names, before_activate=lambda: _wait_for_recorder(
-                session, None, say) if run.record else None)
+                session, None, say) if run.record else None, activated=activated)
             outcome, wall = session.wait(run.timeout_s, tick=meter.tick)
         except TransitionError as err:
             say(f'bringup: {err}')
-            failed.append(str(err).split()[1])
+            failed.append(err.node)
             outcome = 'failed'
         cpu = meter.stop()
         if outcome == 'timeout':
             failed.append('timeout')
         if outcome == 'complete':
             session.catch_up(record=run.record)
-        failed += bring_down(transitions, names, say)
+        failed += bring_down(transitions, activated, say)
         for _ in range(5):
             session.executor.spin_once(timeout_sec=0.02)
         for name in [n for n in STOP_ORDER if n in nodes]:
