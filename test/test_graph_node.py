@@ -77,3 +77,28 @@ def test_a_destroyed_node_leaves_the_graph_at_once(domain_id):
         probe.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_subscriptions_and_timers_work_only_while_active_unless_always(domain_id):
+    ctx = Context()
+    rclpy.init(context=ctx, args=['--ros-args', '-p', 'lockstep:=false',
+                                  '-p', 'autostart:=false'])
+    n = ReferenceNode(context=ctx)
+    try:
+        n.trigger_configure()
+        fired = []
+        work = n.subscription(Empty, 'ftdob_test', lambda _m: fired.append('work'), 1)
+        books = n.timer(10.0, lambda: fired.append('books'), always=True)
+        work.callback(Empty())
+        books.callback()
+        assert fired == ['books']            # inactive: only the bookkeeping
+        n.trigger_activate()
+        work.callback(Empty())
+        assert fired == ['books', 'work']
+        n.trigger_deactivate()
+        work.callback(Empty())
+        books.callback()
+        assert fired == ['books', 'work', 'books']
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=ctx)

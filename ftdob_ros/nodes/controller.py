@@ -115,8 +115,6 @@ class ControllerNode(GraphNode):
 
     # --- inputs -------------------------------------------------------------------------
     def _on_reference(self, msg: JointTrajectory):
-        if not self.active:
-            return None
         self.diag.count_in(topics.REFERENCE)
         r, kind, why = read_reference(msg, self.joints)
         if r is None:
@@ -128,39 +126,27 @@ class ControllerNode(GraphNode):
         return None
 
     def _on_estimate(self, msg: AccelStamped):
-        if not self.active:
-            return None
         self.diag.count_in(topics.DISTURBANCE_ESTIMATE)
         d = float(msg.accel.angular.z)
         if not finite(d):
             return self.reject(topics.DISTURBANCE_ESTIMATE, NON_FINITE, f'd_hat {d}')
         stamp = header_ns(msg)
         self.estimates.add(stamp, d)
-        if self.lockstep:
-            self._try(stamp)
-        else:
-            self._realtime_input(stamp)
+        self._estimate_arrived(stamp)
         return None
 
     def _on_xhat(self, msg: JointState):
-        if not self.active:
-            return None
         self.diag.count_in(topics.STATE_ESTIMATE)
         x, kind, why = read_joint(msg, self.joint)
         if x is None:
             return self.reject(topics.STATE_ESTIMATE, kind, why)
         stamp = header_ns(msg)
         self.xhats.add(stamp, x)
-        if self.lockstep:
-            self._try(stamp)
-        else:
-            self._realtime_input(stamp)
+        self._estimate_arrived(stamp)
         return None
 
     def _on_estimates(self, msg: JointState):
         """Several joints: the state estimates and d_hat of all of them in one message."""
-        if not self.active:
-            return None
         self.diag.count_in(topics.JOINT_ESTIMATES)
         values, kind, why = read_joints(msg, self.joints, ('position', 'velocity', 'effort'))
         if values is None:
@@ -168,15 +154,10 @@ class ControllerNode(GraphNode):
         stamp = header_ns(msg)
         self.xhats.add(stamp, (self.pack(values[0]), self.pack(values[1])))
         self.estimates.add(stamp, self.pack(values[2]))
-        if self.lockstep:
-            self._try(stamp)
-        else:
-            self._realtime_input(stamp)
+        self._estimate_arrived(stamp)
         return None
 
     def _on_state(self, msg: JointState):
-        if not self.active:
-            return None
         self.diag.count_in(topics.JOINT_STATES)
         values, kind, why = read_joints(msg, self.joints)
         if values is None:
@@ -198,6 +179,13 @@ class ControllerNode(GraphNode):
         else:
             self._realtime_state(stamp, y)
         return None
+
+    def _estimate_arrived(self, stamp):
+        """Answer what the estimate (d_hat, state estimate) of ``stamp`` completes."""
+        if self.lockstep:
+            self._try(stamp)
+        else:
+            self._realtime_input(stamp)
 
     # --- lockstep -----------------------------------------------------------------------
     def _try(self, stamp):

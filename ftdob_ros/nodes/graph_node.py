@@ -38,9 +38,10 @@ class GraphNode(LifecycleNode):
     Lifecycle: configure builds the core objects and creates the publishers (lifecycle
     publishers: they publish while active), subscriptions and timers (:meth:`_configure`);
     activate and deactivate switch the publishers and call :meth:`_activate` /
-    :meth:`_deactivate`; cleanup and shutdown release what configure made. Callbacks do
-    their work only while ``active``. With ``autostart`` (the default) the node configures
-    and activates itself, so ``ros2 run`` alone brings it to active.
+    :meth:`_deactivate`; cleanup and shutdown release what configure made. The callbacks of
+    :meth:`subscription` and :meth:`timer` run only while ``active``. With ``autostart``
+    (the default) the node configures and activates itself, so ``ros2 run`` alone brings
+    it to active.
 
     Subclasses set ``kind`` (node name and parameter set), ``inputs`` (topics whose
     publishers are watched; ``input_topics()`` if they depend on the parameters), and
@@ -157,17 +158,37 @@ class GraphNode(LifecycleNode):
         self._entities.append(('publisher', pub))
         return pub
 
-    def subscription(self, *args, **kwargs):
-        """Create a subscription, released on cleanup."""
-        sub = self.create_subscription(*args, **kwargs)
+    def subscription(self, msg_type, topic, callback, *args, always=False, **kwargs):
+        """
+        Create a subscription, released on cleanup, whose callback runs while active.
+
+        ``always``: in every state it exists in (bookkeeping that must not miss a message
+        while the node is inactive).
+        """
+        sub = self.create_subscription(msg_type, topic,
+                                       callback if always else self._while_active(callback),
+                                       *args, **kwargs)
         self._entities.append(('subscription', sub))
         return sub
 
-    def timer(self, *args, **kwargs):
-        """Create a timer, released on cleanup."""
-        timer = self.create_timer(*args, **kwargs)
+    def timer(self, period_s, callback, *args, always=False, **kwargs):
+        """Create a timer, released on cleanup, whose callback runs while active (or always)."""
+        timer = self.create_timer(period_s,
+                                  callback if always else self._while_active(callback),
+                                  *args, **kwargs)
         self._entities.append(('timer', timer))
         return timer
+
+    def _while_active(self, callback):
+        """
+        Wrap ``callback`` so that it runs only while the node is active.
+
+        Configured and inactive, a node keeps its subscriptions and timers but does no work:
+        what arrives meanwhile is dropped, as a lifecycle publisher drops what is published.
+        """
+        def active_only(*args):
+            return callback(*args) if self.active else None
+        return active_only
 
     def service(self, *args, **kwargs):
         """Create a service, released on cleanup."""

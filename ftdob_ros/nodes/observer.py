@@ -159,8 +159,6 @@ class ObserverNode(GraphNode):
 
     # --- inputs ---------------------------------------------------------------------------
     def _on_command(self, msg: JointState):
-        if not self.active:
-            return None
         self.diag.count_in(self.input_topic())
         values, kind, why = read_joints(msg, self.joints, ('effort',))
         if values is None:
@@ -173,8 +171,6 @@ class ObserverNode(GraphNode):
         return None
 
     def _on_array(self, msg: Float64MultiArray):
-        if not self.active:
-            return None
         self.diag.count_in(self.input_topic())
         if len(msg.data) != len(self.joints):
             return self.reject(self.input_topic(), MISMATCHED,
@@ -186,8 +182,6 @@ class ObserverNode(GraphNode):
         return None
 
     def _on_state(self, msg: JointState):
-        if not self.active:
-            return None
         self.diag.count_in(topics.JOINT_STATES)
         fields = ('position', 'velocity', 'effort') if self.source == 'state_effort' \
             else ('position', 'velocity')

@@ -168,8 +168,6 @@ class PlantNode(GraphNode):
 
     # --- commands -----------------------------------------------------------------------
     def _on_command(self, msg: JointState):
-        if not self.active:
-            return None
         self.diag.count_in(topics.JOINT_COMMANDS)
         values, kind, why = read_joints(msg, self.joints, ('effort',))
         if values is None:
@@ -220,8 +218,6 @@ class PlantNode(GraphNode):
         self.diag.set_phase(f'complete: {self.k} samples')
 
     def _lockstep_watch(self):
-        if not self.active:
-            return
         now = clocks.now_steady_ns()
         timeout_ns = to_ns(self.params['lockstep_timeout_s'])
         if not self.started:
@@ -249,7 +245,7 @@ class PlantNode(GraphNode):
 
     # --- realtime -----------------------------------------------------------------------
     def _tick(self):
-        if self.complete or not self.active:
+        if self.complete:
             return
         now = clocks.now_steady_ns()
         prev_lag = self._lag_ns

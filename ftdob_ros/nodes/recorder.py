@@ -130,11 +130,13 @@ class RecorderNode(GraphNode):
         initial = self.node_params.get('observer', {}).get('observer_type')
         if initial:
             self.observer_changes.append([self.get_clock().now().nanoseconds, initial])
+        # bookkeeping goes on while inactive: bringup waits for the recorder to be
+        # subscribed before it activates the graph, and every node's parameters count
         self.subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
-                          qos.reliable_volatile(1000))
-        self.timer(0.05, self._discover, clock=clocks.steady_clock())
+                          qos.reliable_volatile(1000), always=True)
+        self.timer(0.05, self._discover, clock=clocks.steady_clock(), always=True)
         self.timer(self.params['flush_period_s'], self.writer.flush,
-                   clock=clocks.steady_clock())
+                   clock=clocks.steady_clock(), always=True)
         self._discover()
         self.get_logger().info(f'recording {", ".join(self.pending)} to {self.writer.path} '
                                f'({self.params["storage"]})')
@@ -174,8 +176,6 @@ class RecorderNode(GraphNode):
         super()._release()
 
     def _on_message(self, topic, raw):
-        if not self.active:
-            return  # configured, not recording
         try:
             self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
         except BagError as err:   # (the storage failed: a full disk, a removed directory)

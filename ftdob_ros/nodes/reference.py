@@ -48,7 +48,7 @@ class ReferenceNode(GraphNode):
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-                post_callback=self._on_jump)
+                post_callback=self._while_up(self._while_active(self._on_jump)))
             self.timer(0.1, self._on_still, clock=clocks.steady_clock())
         elif self.lockstep:
             self.subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.CLOCK)
@@ -70,14 +70,10 @@ class ReferenceNode(GraphNode):
         self.get_logger().info(f'reference now {self.reference.params()}')
 
     def _on_jump(self, jump):
-        if not self.active:
-            return
         self.diag.count_in(topics.CLOCK)
         self._tick_at(self.get_clock().now().nanoseconds)
 
     def _on_still(self):
-        if not self.active:
-            return
         t_ns = self.get_clock().now().nanoseconds
         still = clocks.now_steady_ns() - self._last_move_ns > 100_000_000
         if self.last_clock is None or (t_ns == self.last_clock and still):
@@ -95,14 +91,10 @@ class ReferenceNode(GraphNode):
 
     def _on_clock(self, msg: ClockMsg):
         # every /clock message is a tick (a re-sent one too: the graph waits for it)
-        if not self.active:
-            return
         self.diag.count_in(topics.CLOCK)
         self._tick_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec), resend=True)
 
     def _tick(self):
-        if not self.active:
-            return
         stamp = self.get_clock().now().nanoseconds
         if self.t0 is None:
             self.t0 = stamp
