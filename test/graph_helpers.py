@@ -9,12 +9,9 @@ import numpy as np
 from ftdob_ros.bag.reader import read_runs
 from ftdob_ros.core.scenarios import get_scenario
 from ftdob_ros.graph import config
-from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import bringup
 from ftdob_ros.graph.graph_params import apply_overrides
-from ftdob_ros.graph.graph_params import graph_params
-from ftdob_ros.graph.graph_params import node_names
-from ftdob_ros.graph.graph_params import STOP_ORDER
+from ftdob_ros.graph.processes import NodeGraph
 
 
 def run_graph(tmp_path, domain_id, *, scenario='dc_motor', observer='ftdob', duration=1.0,
@@ -77,99 +74,16 @@ def assert_same_runs(a, b):
                         'first run', 'second run')
 
 
-class Graph:
+class Graph(NodeGraph):
     """
-    The node processes of one test, started, killed and stopped one by one.
+    The node processes of one test (processes.NodeGraph), in the test's ``tmp_path``.
 
-    They share one params file (the same parameters bringup gives them; with a recorder
-    if ``record``).
+    ``assert_alive`` is NodeGraph.check_alive under the name of a test's check.
     """
-
-    def __init__(self, tmp_path, domain_id, params, *, record=True, storage='mcap'):
-        self.bag = tmp_path / 'bag'
-        # each node activates itself (autostart), so that a restarted one comes back alone
-        self.params = graph_params(params, record=self.bag if record else None,
-                                   storage=storage, managed=False)
-        if record:
-            self.params['recorder']['flush_period_s'] = 0.2
-        self.path = tmp_path / 'params.yaml'
-        self.path.write_text(config.dump_params(self.params))
-        self.env = launcher.graph_env(domain_id)
-        self.lines = []
-        self.procs = {}
-        self.down = set()   # nodes this test has killed and not restarted yet
-
-    def start(self, name):
-        self.down.discard(name)
-        self.procs[name] = launcher.NodeProcess(
-            name, ['--ros-args', '--params-file', str(self.path)], self.env,
-            relay=self.lines.append)
-        return self.procs[name]
-
-    def start_all(self):
-        for name in node_names('recorder' in self.params):
-            self.start(name)
-
-    def kill(self, name):
-        self.down.add(name)
-        self.procs[name].kill()
 
     def assert_alive(self):
         """Every node not killed on purpose is running."""
-        for name, p in self.procs.items():
-            assert p.running or name in self.down, f'{name} died:\n' + \
-                '\n'.join(self.log(name)[-10:])
-
-    def run_for(self, seconds, check=None):
-        """Let the graph run while every node not killed on purpose stays alive."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.assert_alive()
-            if check is not None and check():
-                return True
-            time.sleep(0.05)
-        return False
-
-    def recorded_bytes(self):
-        """Return the size of the recording so far (the recorder flushes every 0.2 s)."""
-        files = list(self.bag.glob('*.mcap'))
-        return files[0].stat().st_size if files else 0
-
-    def wait_recording(self, more_bytes=300 * 300, deadline_s=30.0):
-        """
-        Run until the recording has grown by ``more_bytes`` (about 300 samples).
-
-        Then the graph is going: DDS discovery on a loaded host can take seconds, and the
-        plant starts only once the graph is there.
-        """
-        target = self.recorded_bytes() + more_bytes
-        assert self.run_for(deadline_s, check=lambda: self.recorded_bytes() > target), \
-            'the recording did not grow:\n' + '\n'.join(self.log('plant')[-5:])
-
-    def outage(self, name, seconds, noticed=None):
-        """
-        Kill ``name``, wait ``seconds``, start it again; return the wall times [ns] of both.
-
-        With ``noticed``, the wait starts once ``noticed()`` is true (up to 30 s): an
-        outage counts from when the rest of the graph runs without the node (a node killed
-        hard can stall its peers for a while, see README "Two timing modes").
-        """
-        t_kill = time.time_ns()
-        self.kill(name)
-        if noticed is not None:
-            assert self.run_for(30.0, check=noticed), f'the graph did not notice {name} gone'
-        self.run_for(seconds)
-        t_back = time.time_ns()
-        self.start(name)
-        return t_kill, t_back
-
-    def log(self, name):
-        return [ln for ln in self.lines if ln.startswith(f'[{name}]')]
-
-    def stop_all(self):
-        """SIGINT every node (recorder last), as bringup does; return their exit codes."""
-        codes, _killed = launcher.stop_graph(self.procs, STOP_ORDER)
-        return codes
+        self.check_alive()
 
 
 class ProbeNode:

@@ -6,6 +6,7 @@ each test reads one behaviour off that run.
 """
 
 import math
+import sys
 import time
 from types import SimpleNamespace
 
@@ -23,6 +24,8 @@ from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.graph import faults
 from ftdob_ros.graph import launcher
+from ftdob_ros.graph.processes import GraphProcessError
+from ftdob_ros.graph.processes import NodeGraph
 from ftdob_ros.messages import read_joint
 from ftdob_ros.nodes.inputs import StreamGuard
 from graph_helpers import endless_params
@@ -389,3 +392,26 @@ def test_survivors_do_not_stand_when_a_peer_is_killed(tmp_path, domain_id):
             h.kill()
             h.wait()
     assert r['longest_gap_s'] < GAP_BOUND_S, {v: r[v] for v in faults.SURVIVORS}
+
+
+# --- a node that dies is named -------------------------------------------------------------
+
+def dying_node(victim):
+    """Return an ``executable`` whose ``victim`` says a line and exits 3; the rest wait."""
+    def executable(name):
+        code = (f'print("{name} goes"); raise SystemExit(3)' if name == victim
+                else 'import time; time.sleep(60)')
+        return [sys.executable, '-c', code]   # (the --ros-args after it are ignored)
+    return executable
+
+
+def test_a_node_that_dies_is_named_with_its_last_lines(tmp_path, domain_id, monkeypatch):
+    monkeypatch.setattr(launcher, 'executable', dying_node('observer'))
+    g = NodeGraph(tmp_path, domain_id, realtime_params())
+    g.start_all()
+    try:
+        with pytest.raises(GraphProcessError, match=r'node observer died \(exit code 3\):\n'
+                                                    r'\[observer\] observer goes'):
+            g.run_for(30.0)
+    finally:
+        g.stop_all()
