@@ -7,6 +7,7 @@ each test reads one behaviour off that run.
 
 import math
 import sys
+import tempfile
 import time
 from types import SimpleNamespace
 
@@ -415,3 +416,23 @@ def test_a_node_that_dies_is_named_with_its_last_lines(tmp_path, domain_id, monk
             g.run_for(30.0)
     finally:
         g.stop_all()
+
+
+# --- the kill run without a directory keeps none -----------------------------------------
+
+def test_the_kill_run_leaves_no_directory_behind(tmp_path, domain_id, monkeypatch):
+    """It returns its figures and removes the temporary directory of its bag."""
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    r = faults.kill_run(rate_hz=RATE, kills=1, down_s=0.5, up_s=0.5, domain_id=domain_id,
+                        say=lambda line: None)
+    assert list(tmp_path.iterdir()) == []
+    assert r['bag'] is None and [v for v, _t in r['kills']] == ['observer', 'controller']
+    assert all(math.isfinite(r[v][t]) for v in faults.SURVIVORS for t in r[v]), r
+
+
+def test_a_failed_kill_run_leaves_no_directory_behind(tmp_path, domain_id, monkeypatch):
+    monkeypatch.setattr(launcher, 'executable', dying_node('controller'))
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    with pytest.raises(GraphProcessError, match='node controller died'):
+        faults.kill_run(domain_id=domain_id, say=lambda line: None)
+    assert list(tmp_path.iterdir()) == []

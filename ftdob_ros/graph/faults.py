@@ -10,9 +10,8 @@ while the observer is gone, the reference's while the controller is). ``ftdob be
 
 from __future__ import annotations
 
-from pathlib import Path
+import contextlib
 import tempfile
-import time
 
 import numpy as np
 
@@ -22,31 +21,12 @@ from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 from ftdob_ros.graph.graph_params import apply_overrides
-from ftdob_ros.graph.graph_params import graph_params
-from ftdob_ros.graph.graph_params import node_names
-from ftdob_ros.graph.graph_params import STOP_ORDER
+from ftdob_ros.graph.processes import NodeGraph
 
 S = 1_000_000_000
 # the streams that must go on while each victim is down
 SURVIVORS = {'observer': (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE),
              'controller': (topics.JOINT_STATES, topics.REFERENCE)}
-
-
-def _bag_size(bag: Path) -> int:
-    files = list(bag.glob('*.mcap'))
-    return files[0].stat().st_size if files else 0
-
-
-def _run_until(procs, seconds, check=None):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        for name, p in procs.items():
-            if p is not None and not p.running:
-                raise RuntimeError(f'node {name} died:\n' + '\n'.join(p.lines[-10:]))
-        if check is not None and check():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def kill_run(*, rate_hz: float = 500.0, kills: int = 5, down_s: float = 1.0,
@@ -55,50 +35,83 @@ def kill_run(*, rate_hz: float = 500.0, kills: int = 5, down_s: float = 1.0,
     """
     Run the graph, kill each victim ``kills`` times; return the longest gaps [s].
 
-    Returns {victim: {topic: longest gap between consecutive stamps in the windows from
-    each kill to down_s after it}, 'longest_gap_s': the longest of them, 'kills':
-    [(victim, t_kill_ns)], 'bag': path}. ``transport``: the nodes load config/fastdds.xml
-    (launcher.graph_env), else Fast DDS's defaults. The bag and the params file go to
-    ``directory`` (default: a new temporary one).
+    Parameters
+    ----------
+    rate_hz : float
+        The plant's and the reference's rate [Hz].
+    kills : int
+        How many times each victim is SIGKILLed.
+    down_s, up_s : float
+        How long [s] each victim stays down, and runs again before the next kill.
+    transport : bool
+        The nodes load config/fastdds.xml (launcher.graph_env), else Fast DDS's defaults.
+    domain_id : int, optional
+        The ROS_DOMAIN_ID (default: launcher.private_domain_id).
+    directory : path-like, optional
+        Where the bag and the params file go, and stay. Without it they go to a new
+        temporary directory, removed once the bag is read.
+    say : callable
+        Takes one progress line per kill.
+
+    Returns
+    -------
+    dict
+        {victim: {topic: longest gap between consecutive stamps in the windows from each
+        kill to down_s after it}, 'longest_gap_s': the longest of them, 'kills':
+        [(victim, t_kill_ns)], 'bag': the bag's path in ``directory``, None without one}.
+
+    Raises
+    ------
+    GraphProcessError
+        A node died, or the graph did not start recording within 60 s.
+
     """
     domain = domain_id if domain_id is not None else launcher.private_domain_id()
     params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), lockstep=False,
                              duration=0.0, sets=[f'plant.rate_hz={rate_hz}',
                                                  f'reference.rate_hz={rate_hz}'])
-    tmp = Path(directory) if directory is not None else \
-        Path(tempfile.mkdtemp(prefix='ftdob_faults_'))
-    bag = tmp / 'bag'
-    params = graph_params(params, record=bag, managed=False)
-    params['recorder']['flush_period_s'] = 0.2
-    path = tmp / 'params.yaml'
-    path.write_text(config.dump_params(params))
-    node_env = launcher.graph_env(domain, transport=transport)
-    args = ['--ros-args', '--params-file', str(path)]
-    procs = {}
+    with contextlib.ExitStack() as stack:
+        tmp = directory if directory is not None else \
+            stack.enter_context(tempfile.TemporaryDirectory(prefix='ftdob_faults_'))
+        graph = NodeGraph(tmp, domain, params, transport=transport, poll_s=0.02)
+        killed = []
+        try:
+            graph.start_all()
+            graph.wait_recording(100_000, 60.0)
+            graph.run_for(2.0)
+            for victim in ('observer', 'controller'):
+                for i in range(kills):
+                    say(f'faults: SIGKILL {victim} ({i + 1}/{kills})')
+                    t_kill, _t_back = graph.outage(victim, down_s)
+                    killed.append((victim, t_kill))
+                    graph.run_for(up_s)
+        finally:
+            graph.stop_all()
+        out = longest_gaps(read_messages(graph.bag), killed, down_s)
+    out['kills'] = killed
+    out['bag'] = str(graph.bag) if directory is not None else None
+    return out
 
-    def start(name):
-        procs[name] = launcher.NodeProcess(name, args, node_env, relay=None)
 
-    killed = []
-    try:
-        for name in node_names(True):
-            start(name)
-        size = _bag_size(bag)
-        if not _run_until(procs, 60.0, check=lambda: _bag_size(bag) > size + 100_000):
-            raise RuntimeError('the graph did not start recording')
-        _run_until(procs, 2.0)
-        for victim in ('observer', 'controller'):
-            for i in range(kills):
-                say(f'faults: SIGKILL {victim} ({i + 1}/{kills})')
-                killed.append((victim, time.time_ns()))
-                procs[victim].kill()
-                procs[victim] = None
-                _run_until(procs, down_s)
-                start(victim)
-                _run_until(procs, up_s)
-    finally:
-        launcher.stop_graph({n: p for n, p in procs.items() if p is not None}, STOP_ORDER)
-    msgs = read_messages(bag)
+def longest_gaps(msgs: dict, killed: list, down_s: float) -> dict:
+    """
+    Return the longest gap [s] in each survivor's stream while each victim was down.
+
+    Parameters
+    ----------
+    msgs : dict
+        {topic: messages} of the bag (bag.reader.read_messages).
+    killed : list
+        [(victim, t_kill_ns)].
+    down_s : float
+        The window [s] from each kill in which the survivors' gaps count.
+
+    Returns
+    -------
+    dict
+        {victim: {topic: longest gap [s]}, 'longest_gap_s': the longest of them}.
+
+    """
     out = {victim: {} for victim in SURVIVORS}
     for victim, names in SURVIVORS.items():
         windows = [(t, t + int(down_s * S)) for v, t in killed if v == victim]
@@ -115,6 +128,4 @@ def kill_run(*, rate_hz: float = 500.0, kills: int = 5, down_s: float = 1.0,
                     longest = max(longest, int(np.diff(seg).max()))
             out[victim][topic] = longest / S
     out['longest_gap_s'] = max(g for v in SURVIVORS for g in out[v].values())
-    out['kills'] = killed
-    out['bag'] = str(bag)
     return out
