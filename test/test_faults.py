@@ -166,10 +166,6 @@ def observer_outage(tmp_path_factory, module_domain_id):
     return f
 
 
-def test_observer_outage_stops_cleanly(observer_outage):
-    assert all(c == 0 for c in observer_outage.codes.values()), observer_outage.codes
-
-
 def test_controller_commands_through_the_observer_outage(observer_outage):
     f = observer_outage
     outage = in_window(f.run.t_ns, *f.windows['outage'])
@@ -271,10 +267,6 @@ def controller_outage(tmp_path_factory, module_domain_id):
     return f
 
 
-def test_controller_outage_stops_cleanly(controller_outage):
-    assert all(c == 0 for c in controller_outage.codes.values()), controller_outage.codes
-
-
 def test_the_watchdog_zeroes_the_input_while_the_controller_is_gone(controller_outage):
     f = controller_outage
     dead = (f.stamps > f.t_kill + 150_000_000) & (f.stamps < f.t_back)  # 50 ms + slack
@@ -334,7 +326,6 @@ def plant_restart(tmp_path_factory, module_domain_id):
 def test_observer_and_controller_start_over_after_a_plant_restart(plant_restart):
     f = plant_restart
     assert f.reset, (f.g.log('observer')[-5:], f.g.log('controller')[-5:])
-    assert all(c == 0 for c in f.codes.values()), f.codes
 
 
 def test_estimates_and_commands_stay_finite_across_a_plant_restart(plant_restart):
@@ -362,10 +353,6 @@ def lockstep_hold(tmp_path_factory, module_domain_id):
                      endless_params(True, ['plant.lockstep_timeout_s=0.5']), fault)
 
 
-def test_lockstep_hold_stops_cleanly(lockstep_hold):
-    assert all(c == 0 for c in lockstep_hold.codes.values()), lockstep_hold.codes
-
-
 def test_lockstep_skips_no_sample_while_it_holds(lockstep_hold):
     stamps = stamps_of(lockstep_hold.msgs, topics.JOINT_STATES).tolist()
     assert stamps == list(range(0, stamps[-1] + 1, 1_000_000))
@@ -375,6 +362,15 @@ def test_the_restarted_controller_takes_the_run_past_the_hold(lockstep_hold):
     f = lockstep_hold
     n = stamps_of(f.msgs, topics.JOINT_STATES).size
     assert f.k_held > 100 and n > f.k_held + 100, (f.k_held, n)
+
+
+# --- every fault: the graph still stops cleanly -------------------------------------------
+
+@pytest.mark.parametrize('fault', ['observer_outage', 'controller_outage', 'plant_restart',
+                                   'lockstep_hold'])
+def test_the_graph_stops_cleanly_after_the_fault(request, fault):
+    f = request.getfixturevalue(fault)
+    assert all(c == 0 for c in f.codes.values()), f.codes
 
 
 # --- a killed peer stalls nobody ---------------------------------------------------------
