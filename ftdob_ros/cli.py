@@ -191,7 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=_positive_float, default=None,
                    help='(--graph) seconds per run')
     p.add_argument('--load', type=_count, default=0, metavar='N',
-                   help='(--graph) also run realtime at 1 kHz with N busy processes')
+                   help='(--graph) also run realtime at 1 kHz with N busy processes; faults '
+                        'runs beside them')
     p.add_argument('--only', nargs='+', metavar='SECTION',
                    choices=BENCH_GRAPH_SECTIONS,
                    help=f'(--graph) only these sections: {" ".join(BENCH_GRAPH_SECTIONS)} '

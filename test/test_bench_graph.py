@@ -120,3 +120,39 @@ def test_only_loaded_without_busy_processes_is_refused(capsys):
     from ftdob_ros.cli import main
     assert main(['bench', '--graph', '--only', 'loaded']) == 2
     assert '--only loaded needs --load N' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('load', [0, 2])
+def test_faults_run_beside_the_busy_processes_of_load(monkeypatch, load):
+    """--only faults [--load N]: each kill run has N busy processes beside it, as reported."""
+    from types import SimpleNamespace
+
+    from ftdob_ros import topics
+    from ftdob_ros.graph import bench_graph
+    from ftdob_ros.graph import faults
+    from ftdob_ros.graph import launcher
+
+    started, beside = [], []
+    busy_processes = launcher.busy_processes
+
+    def spy(n, seconds):
+        started.extend(busy_processes(n, seconds))
+        return started[-n:] if n else []
+
+    def kill_run(**_options):
+        # (the figures of a kill run, as bench_graph keeps them)
+        beside.append(sum(h.poll() is None for h in started))
+        out = {v: {topic: 0.0125 for topic in names} for v, names in faults.SURVIVORS.items()}
+        return dict(out, longest_gap_s=0.0125, kills=[], bag=None)
+
+    monkeypatch.setattr(launcher, 'busy_processes', spy)
+    monkeypatch.setattr(faults, 'kill_run', kill_run)
+    args = SimpleNamespace(repeats=1, duration=None, only=['faults'], params=None, load=load)
+    figures = bench_graph.run(args, say=lambda line: None)
+    assert beside == [load] * len(bench_graph.FAULT_TRANSPORTS)
+    assert all(h.poll() is not None for h in started)
+    text = bench_graph.report(figures)
+    under = f'{load} busy processes' if load else 'no load'
+    assert f'SIGKILL, profile, {under}: longest gap of the survivors 12.5 ms' in text
+    assert f'SIGKILL, fastdds defaults, {under}: longest gap' in text
+    assert f'controller killed: {topics.JOINT_STATES} 12.5 ms' in text

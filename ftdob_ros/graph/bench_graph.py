@@ -16,7 +16,7 @@
 - joints: CPU of one joint and of six joints in one graph at 1000 Hz;
 - faults: the longest gap in the surviving nodes' streams when the observer, then the
   controller, is SIGKILLed 5 times each at 1000 Hz (graph.faults), with config/fastdds.xml
-  and with Fast DDS's defaults;
+  and with Fast DDS's defaults; beside the busy processes of ``--load N`` if given;
 - levers: the 1000 Hz loop with each way to make it cheaper (LEVERS: the freshest estimate
   instead of the same stamp's, a 100 Hz reference, the nodes composed in one process):
   late, latency and CPU per node as in the realtime section, and Me (last two periods)
@@ -25,6 +25,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import statistics
 import subprocess
@@ -151,6 +152,22 @@ def round_trip_layouts() -> dict:
     return out
 
 
+@contextlib.contextmanager
+def busy(n: int):
+    """Run the block beside ``n`` processes that each keep a core busy; n = 0: none."""
+    hogs = launcher.busy_processes(n, 3600)
+    try:
+        yield
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+
+
+def _load_text(n: int) -> str:
+    return f'{n} busy processes' if n else 'no load'
+
+
 SECTIONS = ('host', 'lockstep', 'realtime', 'loaded', 'tracking', 'joints', 'faults',
             'levers')
 # the ways to a cheaper 1 kHz loop that ``levers`` measures, each with both settings
@@ -164,6 +181,8 @@ LEVERS = {'same_stamp_reference_1000hz': ((_SAME, _REF1K), False),
           'freshest_reference_100hz': ((_FRESH, _REF100), False),
           'composed_same_stamp_reference_1000hz': ((_SAME, _REF1K), True),
           'composed_freshest_reference_100hz': ((_FRESH, _REF100), True)}
+# the faults section's runs: {key: with config/fastdds.xml}
+FAULT_TRANSPORTS = {'profile': True, 'fastdds_defaults': False}
 STAT_KEYS = ('late_fraction', 'late_after_late_tick_fraction', 'latency_p50_ms',
              'latency_p99_ms')
 
@@ -249,13 +268,8 @@ def run(args, say=print) -> dict:
         out['joints']['cpu_ratio'] = six / one if one and six else None
     if 'loaded' in only and args.load > 0:
         say(f'realtime at 1000 Hz with {args.load} busy processes loading the cores ...')
-        hogs = launcher.busy_processes(args.load, 3600)
-        try:
+        with busy(args.load):
             results = [realtime(1000, 10.0, collect=True) for _ in range(repeats)]
-        finally:
-            for h in hogs:
-                h.kill()
-                h.wait()
         stats = [r['stats'] for r in results]
         out['realtime_loaded'] = {'busy_processes': args.load, '1000': dict(
             _medians(stats, STAT_KEYS), me=_median([_me(r) for r in results]))}
@@ -281,12 +295,14 @@ def run(args, say=print) -> dict:
             out['runs'][f'lever_{name}'] = [dict(s, cpu=r.get('cpu'))
                                             for s, r in zip(stats, results)]
     if 'faults' in only:
-        out['faults'] = {}
-        for key, transport in (('profile', True), ('fastdds_defaults', False)):
-            say(f'faults: SIGKILL observer, then controller, 5 times each at 1000 Hz '
-                f'({key}) ...')
-            r = faults.kill_run(rate_hz=1000.0, kills=5, transport=transport, say=quiet)
-            out['faults'][key] = {k: r[k] for k in (*faults.SURVIVORS, 'longest_gap_s')}
+        # beside the busy processes of --load, if any (the figure on a loaded host)
+        out['faults'] = {'busy_processes': args.load}
+        with busy(args.load):
+            for key, transport in FAULT_TRANSPORTS.items():
+                say(f'faults: SIGKILL observer, then controller, 5 times each at 1000 Hz '
+                    f'({key}, {_load_text(args.load)}) ...')
+                r = faults.kill_run(rate_hz=1000.0, kills=5, transport=transport, say=quiet)
+                out['faults'][key] = {k: r[k] for k in (*faults.SURVIVORS, 'longest_gap_s')}
     return out
 
 
@@ -344,13 +360,15 @@ def report(f: dict) -> str:
         lines.append(f'  lever {name:<24}: late {_pct(r["late_fraction"])}, p99 '
                      f'{_num(r["latency_p99_ms"], ".3f", " ms")}, Me '
                      f'{_num(r["me"], ".4f", " rad")}, cpu {_cpu(r["cpu"])}')
-    for key, r in f.get('faults', {}).items():
-        gaps = ', '.join(f'{topic} {1e3 * gap:.1f} ms' for victim in faults.SURVIVORS
-                         for topic, gap in r[victim].items() if victim == 'observer')
-        lines.append(f'  SIGKILL, {key.replace("_", " "):<16}: longest gap of the survivors '
-                     f'{_num(1e3 * r["longest_gap_s"], ".1f", " ms")} (observer killed: '
-                     f'{gaps}; controller killed: ' + ', '.join(
-                         f'{t} {1e3 * g:.1f} ms' for t, g in r['controller'].items()) + ')')
+    fault_runs = f.get('faults', {})
+    load = _load_text(fault_runs.get('busy_processes', 0))
+    for key in [k for k in FAULT_TRANSPORTS if k in fault_runs]:
+        r = fault_runs[key]
+        gaps = '; '.join(f'{victim} killed: ' + ', '.join(
+            f'{topic} {1e3 * gap:.1f} ms' for topic, gap in r[victim].items())
+            for victim in faults.SURVIVORS)
+        lines.append(f'  SIGKILL, {key.replace("_", " ")}, {load}: longest gap of the '
+                     f'survivors {_num(1e3 * r["longest_gap_s"], ".1f", " ms")} ({gaps})')
     t = f['tracking']
     if t:
         lines.append(f'  Me (last 2 periods of 10 s): lockstep '
