@@ -48,7 +48,6 @@ from ftdob_ros.core.profile_spec import parse_profile
 from ftdob_ros.core.references import Sine
 from ftdob_ros.core.scenarios import get_scenario
 from ftdob_ros.core.simulator import run as simulate
-from ftdob_ros.core.timebase import NS_PER_S
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 
@@ -92,8 +91,7 @@ def sim_closed_ldob(duration=4.0, checks=False):
 def closed_loop_ours(duration=4.0, checks=False):
     """Me of the sim_closed LDOB loop from our simulator (see :func:`sim_closed_ldob`)."""
     r = sim_closed_ldob(duration, checks)
-    # t_ns / NS_PER_S is what SimResult.t computes element by element (one rounding)
-    return M.table1(r.t_ns / NS_PER_S, r.e, get_scenario('sim_closed').period(),
+    return M.table1(r.t, r.e, get_scenario('sim_closed').period(),
                     2)['max_abs_error']
 
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from ftdob_ros import bench
-from ftdob_ros.core.timebase import NS_PER_S
 
 FIELDS = ('t_ns', 'x', 'y', 'effort', 'u_cmd', 'u', 'd', 'd_hat', 'ref')
 
@@ -19,8 +18,6 @@ def test_our_run_without_argument_checks_is_bit_identical_to_ftdob_sim():
     assert fast.x.shape == (2000, 2)
     for name in FIELDS:
         assert np.array_equal(getattr(fast, name), getattr(checked, name)), name
-    # the bench's sample times are SimResult.t's, bit for bit
-    assert np.array_equal(fast.t_ns / NS_PER_S, fast.t)
 
 
 def test_the_nlsys_formulation_computes_the_interconnect_loop():

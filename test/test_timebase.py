@@ -1,6 +1,9 @@
-"""The periodic loop's grid (core/timebase), shared by the plant's timer and the bench."""
+"""core/timebase: seconds of integer ns; the periodic loop's grid (the plant's timer, bench)."""
+
+import numpy as np
 
 from ftdob_ros.core.timebase import next_due
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import woke_late
 
 
@@ -9,3 +12,10 @@ def test_next_due_skips_missed_periods_as_rcl_timers_do():
     assert next_due(10, 9, 4) == (-1, 14)     # a hair early: still the tick due at 10
     assert next_due(10, 19, 4) == (9, 22)     # 18 passed in the stall: missed
     assert [woke_late(lag, 4) for lag in (2, 3)] == [False, True]
+
+
+def test_seconds_of_an_array_is_seconds_of_each_element():
+    rng = np.random.default_rng(0)
+    ns = np.concatenate([np.arange(0, 10_000_000, 333_333, dtype=np.int64),
+                         rng.integers(0, 2**53, 10_000, dtype=np.int64)])
+    assert np.array_equal(seconds(ns), np.array([seconds(int(v)) for v in ns]))

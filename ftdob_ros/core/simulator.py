@@ -106,7 +106,7 @@ class SimResult:
     @property
     def t(self) -> np.ndarray:
         """Sample times [s]."""
-        return np.array([seconds(int(v)) for v in self.t_ns])
+        return seconds(np.asarray(self.t_ns, dtype=np.int64))
 
     @property
     def e(self) -> np.ndarray | None:

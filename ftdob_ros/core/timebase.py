@@ -12,7 +12,13 @@ NS_PER_S = 1_000_000_000
 
 
 def seconds(ns: int) -> float:
-    """Convert integer nanoseconds to float seconds, the one conversion used everywhere."""
+    """
+    Convert integer nanoseconds to float seconds, the one conversion used everywhere.
+
+    ``ns`` may be an int64 array: numpy divides each element as Python divides an int
+    (both operands are exact in float64 below 2**53 ns, 104 days, so both give the
+    correctly rounded quotient: the same bits).
+    """
     return ns / NS_PER_S
 
 
