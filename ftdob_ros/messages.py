@@ -11,10 +11,7 @@ rejection (one of :data:`KINDS`, counted per topic in /diagnostics) and a reason
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
+from ftdob_ros.core import _num
 from ftdob_ros.core.timebase import ns_to_stamp
 
 # the kinds of rejected messages (the diagnostics keys 'rejected <topic>: <kind>')
@@ -28,13 +25,7 @@ KINDS = (NON_FINITE, EMPTY, WRONG_JOINT, MISMATCHED, MALFORMED)
 
 def finite(*values) -> bool:
     """Tell whether every value (a number, or an array of them) is finite."""
-    for v in values:
-        if isinstance(v, (float, int)):
-            if not math.isfinite(v):
-                return False
-        elif not np.isfinite(v).all():
-            return False
-    return True
+    return all(_num.finite(v) for v in values)
 
 
 def set_stamp(header, ns: int):

@@ -272,8 +272,9 @@ class FTDOB(Observer):
     def _error_for(self, d_hat):
         """x~ whose output is d_hat: the inverse of r1 e + r2 S(c e)."""
         if self.switching == 'sign':
-            # at x~ = 0 the set-valued sign gives any d_hat in [-r2, r2]
-            if isinstance(d_hat, np.ndarray) or isinstance(self.r2, np.ndarray):
+            # at x~ = 0 the set-valued sign gives any d_hat in [-r2, r2]; per-joint (array)
+            # gains come with array measurements, so reset has made d_hat an array too
+            if isinstance(d_hat, np.ndarray):
                 return np.where(np.abs(d_hat) <= self.r2, 0.0,
                                 (d_hat - np.sign(d_hat) * self.r2) / self.r1)
             if abs(d_hat) <= self.r2:
