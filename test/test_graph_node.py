@@ -7,6 +7,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Empty
 
+from ftdob_ros.nodes.controller import ControllerNode
 from ftdob_ros.nodes.reference import ReferenceNode
 
 
@@ -99,6 +100,22 @@ def test_subscriptions_and_timers_work_only_while_active_unless_always(domain_id
         work.callback(Empty())
         books.callback()
         assert fired == ['books', 'work', 'books']
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('args, waits', [
+    (['-p', 'lockstep:=true'], True),
+    (['-p', 'lockstep:=false', '-p', 'estimate_timing:=same_stamp'], True),
+    (['-p', 'lockstep:=false', '-p', 'estimate_timing:=freshest'], False),
+])
+def test_the_controller_says_whether_a_state_waits_for_its_estimate(domain_id, args, waits):
+    ctx = Context()
+    rclpy.init(context=ctx, args=['--ros-args', *args])
+    n = ControllerNode(context=ctx)
+    try:
+        assert n.status()['waits_for_estimate'] is waits
     finally:
         n.destroy_node()
         rclpy.try_shutdown(context=ctx)

@@ -296,7 +296,10 @@ class ControllerNode(GraphNode):
 
     def status(self):
         return {'gains': self.controller.gains(), 'use_velocity_estimate': self.use_xhat,
-                'waiting_for_observer': not self._degraded,
+                # does a state wait for its own estimate? (lockstep, or same_stamp while
+                # the observer keeps up; freshest never waits)
+                'waits_for_estimate': self.lockstep or (
+                    self.params['estimate_timing'] == 'same_stamp' and not self._degraded),
                 'estimate_stale': 'estimate' in self.diag.faults,
                 'reference_lost': self._hold is not None}
 

@@ -82,9 +82,10 @@ class PlantNode(GraphNode):
         self._build()
         self.pub_state = self.publisher(JointState, topics.JOINT_STATES, qos.DATA_PUB)
         # the true disturbance: AccelStamped for one joint, a JointState for several
-        self.pub_true = self.publisher(AccelStamped, topics.TRUE_DISTURBANCE, qos.DATA_PUB) \
-            if self.one_joint else \
-            self.publisher(JointState, topics.JOINT_DISTURBANCES, qos.DATA_PUB)
+        self._true_topic = topics.TRUE_DISTURBANCE if self.one_joint else \
+            topics.JOINT_DISTURBANCES
+        self.pub_true = self.publisher(AccelStamped if self.one_joint else JointState,
+                                       self._true_topic, qos.DATA_PUB)
         self.pub_clock = self.publisher(ClockMsg, topics.CLOCK, qos.CLOCK) \
             if self.lockstep else None
         self.subscription(JointState, topics.JOINT_COMMANDS, self._on_command, qos.DATA_SUB)
@@ -160,7 +161,7 @@ class PlantNode(GraphNode):
             true = JointState(name=self.joints, effort=self.unpack(self._d))
         true.header.stamp = msg.header.stamp
         self.pub_true.publish(true)
-        self.diag.count_out(self.pub_true.topic_name)
+        self.diag.count_out(self._true_topic)
         self._sent_ns = clocks.now_steady_ns()
         self._published_at[self.stamp_ns] = self._sent_ns
         if len(self._published_at) > 10000:  # commands that never came
