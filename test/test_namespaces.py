@@ -8,6 +8,7 @@ import math
 import threading
 from types import SimpleNamespace
 
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 
@@ -15,6 +16,7 @@ from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_messages
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.graph.bringup import bringup
+from ftdob_ros.nodes import qos
 from graph_helpers import endless_params
 from graph_helpers import ProbeNode
 
@@ -42,15 +44,21 @@ def two_motors(tmp_path_factory, module_domain_id):
     for t in threads:
         t.start()
     probe = ProbeNode('namespace_probe')
+    statuses = set()   # every status name on /diagnostics (global: both graphs publish there)
+    probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
+                                   lambda m: statuses.update(s.name for s in m.status),
+                                   qos.reliable_volatile(100))
+    expected = {f'{ns}/{n}' for ns in MOTORS for n in topics.NODES}
     try:
         asked = {ns: {**probe.get_parameters(f'{ns}/plant', ('motor.J', 'motor.B')),
                       **probe.get_parameters(f'{ns}/reference', ('amplitude',))}
                  for ns in MOTORS}
+        probe.spin_until(lambda: statuses >= expected, 30.0)
     finally:
         probe.close()
         for t in threads:
             t.join(timeout=300.0)
-    return SimpleNamespace(results=results, logs=logs, asked=asked,
+    return SimpleNamespace(results=results, logs=logs, asked=asked, statuses=statuses,
                            runs={ns: read_run(out / ns.strip('/')) for ns in MOTORS},
                            references={ns: np.array([m.points[0].positions[0] for m in
                                                      read_messages(out / ns.strip('/'))[
@@ -74,8 +82,12 @@ def test_namespaced_nodes_hold_the_params_files_values(two_motors, ns):
 def test_no_node_hears_the_other_motor(two_motors, ns):
     heard = [ln for ln in two_motors.logs[ns] if 'publishers on' in ln or 'rejected' in ln]
     assert heard == []
-    statuses = [ln for ln in two_motors.logs[ns] if ln.startswith('status ')]
-    assert statuses and all(ln.startswith(f'status {ns}/') for ln in statuses)
+
+
+def test_diagnostics_status_names_are_the_nodes_fully_qualified_names(two_motors):
+    # both motors' nodes on the one /diagnostics, none under a bare name
+    assert two_motors.statuses >= {f'{ns}/{n}' for ns in MOTORS for n in topics.NODES}
+    assert not {n for n in two_motors.statuses if n.count('/') < 2}
 
 
 @pytest.mark.parametrize('ns', list(MOTORS))
