@@ -282,23 +282,10 @@ def run_processes(run: Run):
             for name in names:
                 procs[name] = launcher.NodeProcess(name, run.ros_args(), env,
                                                    relay=None if run.quiet else say)
-            transitions = ServiceTransitions(session)
             meter = CpuMeter({n: p.cpu_seconds for n, p in procs.items()}, session.monitor)
-            activated = []
-            try:
-                bring_up(transitions, names, before_activate=lambda: _wait_for_recorder(
-                    session, procs, say) if run.record else None, activated=activated)
-                outcome, wall = session.wait(run.timeout_s, dead, tick=meter.tick)
-            except TransitionError as err:
-                say(f'bringup: {err}')
-                failed.append(err.node)
-                outcome = 'failed'
-            cpu = meter.stop()
-            if outcome == 'timeout':
-                failed.append('timeout')
-            if outcome == 'complete':
-                session.catch_up(record=run.record)
-            failed += bring_down(transitions, [n for n in activated if procs[n].running], say)
+            refused, wall, cpu = _drive(run, session, ServiceTransitions(session), meter,
+                                        procs=procs, dead=dead)
+            failed += refused
             stopped, killed = launcher.stop_graph(
                 procs, STOP_ORDER, say=lambda text: say(f'bringup: {text}'),
                 between=lambda: session.spin(0.01))
@@ -314,6 +301,36 @@ def run_processes(run: Run):
         say('bringup: nodes that failed: ' + ', '.join(f'{n} (exit {c})' for n, c in bad.items()))
     return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': session.monitor,
             'failed': failed, 'cpu': cpu}
+
+
+def _drive(run: Run, session: Session, transitions, meter: CpuMeter, *, procs=None,
+           dead=lambda: []) -> tuple:
+    """
+    Bring the graph up, wait for the run to end, let the consumers catch up, bring it down.
+
+    The one sequence of both runners; ``procs`` (node processes) and ``dead`` (the nodes
+    that exited) for the process runner. Returns (the nodes that failed, and 'timeout'
+    after a timeout; the wall time of the run [s]; the CPU of :class:`CpuMeter`).
+    """
+    failed, activated = [], []
+    wall = 0.0
+    names = node_names(run.record)
+    try:
+        bring_up(transitions, names, before_activate=lambda: _wait_for_recorder(
+            session, procs, run.say) if run.record else None, activated=activated)
+        outcome, wall = session.wait(run.timeout_s, dead, tick=meter.tick)
+    except TransitionError as err:
+        run.say(f'bringup: {err}')
+        failed.append(err.node)
+        outcome = 'failed'
+    cpu = meter.stop()
+    if outcome == 'timeout':
+        failed.append('timeout')
+    if outcome == 'complete':
+        session.catch_up(record=run.record)
+    running = [n for n in activated if procs is None or procs[n].running]
+    failed += bring_down(transitions, running, run.say)
+    return failed, wall, cpu
 
 
 def _wait_for_recorder(session, procs, say):
@@ -341,9 +358,7 @@ def run_composed(run: Run):
     say = run.say
     nodes = {}
     codes = {}
-    failed = []
     names = node_names(run.record)
-    wall = 0.0
     with Session(run, args=run.ros_args()) as session, ExitStack() as stack:
         for name in names:
             nodes[name] = NODE_CLASSES[name](context=session.context)
@@ -354,23 +369,8 @@ def run_composed(run: Run):
             # process's default level for good)
             stack.enter_context(logger_levels(
                 [n.get_logger().name for n in nodes.values()], LoggingSeverity.WARN))
-        transitions = LocalTransitions(nodes)
         meter = CpuMeter({'composed': lambda: sum(os.times()[:2])}, session.monitor)
-        activated = []
-        try:
-            bring_up(transitions, names, before_activate=lambda: _wait_for_recorder(
-                session, None, say) if run.record else None, activated=activated)
-            outcome, wall = session.wait(run.timeout_s, tick=meter.tick)
-        except TransitionError as err:
-            say(f'bringup: {err}')
-            failed.append(err.node)
-            outcome = 'failed'
-        cpu = meter.stop()
-        if outcome == 'timeout':
-            failed.append('timeout')
-        if outcome == 'complete':
-            session.catch_up(record=run.record)
-        failed += bring_down(transitions, activated, say)
+        failed, wall, cpu = _drive(run, session, LocalTransitions(nodes), meter)
         for _ in range(5):
             session.executor.spin_once(timeout_sec=0.02)
         for name in [n for n in STOP_ORDER if n in nodes]:
