@@ -282,7 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--duration', type=_positive_float, default=None,
                    help="seconds per run (default: the scenario's or plant.duration_s)")
     p.add_argument('--period', type=_positive_float, default=None,
-                   help="reference period [s] of the cost window (default: the sine's)")
+                   help='reference period [s] of the cost window (default: the '
+                   "reference's, a sine or smooth_square)")
     p.add_argument('--out', metavar='FILE', help='write the tuned gains as a params overlay')
     p.add_argument('--json', metavar='FILE', help='write the figures as JSON')
     p.add_argument('--plot', metavar='DIR', help='write the Me/chattering front per observer')

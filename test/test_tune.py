@@ -7,6 +7,8 @@ import sys
 import numpy as np
 import pytest
 
+from ftdob_ros import cli
+from ftdob_ros.analysis import tune as tune_cli
 from ftdob_ros.core import metrics as M
 from ftdob_ros.core import params as P
 from ftdob_ros.core import tune as T
@@ -91,3 +93,41 @@ def test_the_cli_writes_an_overlay_json_and_a_front_figure(tmp_path):
     bad = subprocess.run([sys.executable, '-m', 'ftdob_ros.cli', 'tune', 'sim_open_sine'],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and 'open-loop' in bad.stderr
+
+
+def _params_file(path, **reference):
+    """Write config/dc_motor.yaml with the reference ``reference`` (None: leave it out)."""
+    params = config.load_params_file(config.share_path('config', 'dc_motor.yaml'))
+    for name, value in reference.items():
+        if value is None:
+            params['reference'].pop(name, None)
+        else:
+            params['reference'][name] = value
+    path.write_text(config.dump_params(params))
+    return path
+
+
+def _target(*argv):
+    return tune_cli.target(cli.build_parser().parse_args(['tune', *map(str, argv)]))
+
+
+@pytest.mark.parametrize('reference, period', [
+    ({'frequency': None}, 1.0 / P.defaults('reference')['frequency']),   # the default one
+    ({'reference_type': 'smooth_square', 'frequency': 0.25}, 4.0),
+    ({'reference_type': 'sine', 'frequency': 0.8}, 1.25)])
+def test_the_period_of_a_params_file_is_its_reference_nodes(tmp_path, reference, period):
+    path = _params_file(tmp_path / 'loop.yaml', **reference)
+    assert ('frequency' in config.load_params_file(path)['reference']) == \
+        (reference['frequency'] is not None)
+    _, _, duration, got, cycles = _target('--params', path)
+    assert got == period and duration == 10.0 and cycles == 2
+    assert _target('--params', path, '--period', 3.0)[3] == 3.0
+
+
+def test_a_params_file_without_a_periodic_reference_needs_a_period(tmp_path, capsys):
+    path = _params_file(tmp_path / 'chirp.yaml', reference_type='chirp')
+    with pytest.raises(tune_cli.TuneCliError, match='give --period'):
+        _target('--params', path)
+    assert _target('--params', path, '--period', 2.0)[3] == 2.0
+    assert cli.main(['tune', '--params', str(path), '--observer', 'ldob']) == 2
+    assert '--period' in capsys.readouterr().err

@@ -14,12 +14,12 @@ import json
 from pathlib import Path
 import sys
 
+from ftdob_ros.core import builders
 from ftdob_ros.core import tune as T
 from ftdob_ros.core.scenarios import COMPARED
 from ftdob_ros.core.scenarios import get_scenario
 
 PROG = 'ftdob tune'
-PERIODIC = ('sine',)   # references whose period the cost window counts in
 
 
 class TuneCliError(ValueError):
@@ -41,13 +41,11 @@ def target(args) -> tuple:
         duration = args.duration or node_params['plant'].get('duration_s') or None
         if not duration:
             raise TuneCliError('the params file sets no plant.duration_s: give --duration')
-        ref = node_params.get('reference', {})
-        if args.period:
-            period = args.period
-        elif ref.get('reference_type', 'sine') in PERIODIC and ref.get('frequency'):
-            period = 1.0 / float(ref['frequency'])
-        else:
-            raise TuneCliError('the reference is not a sine: give --period (the window of '
+        # the reference node's period, its defaults filled in as the node has them (a file
+        # without a reference is refused by core.tune: a closed loop needs one)
+        period = args.period or builders.reference_period(node_params.get('reference', {}))
+        if not period:
+            raise TuneCliError('the reference is not periodic: give --period (the window of '
                                'the cost is the last two periods)')
         name = ' + '.join(str(p) for p in args.params)
         return name, node_params, float(duration), float(period), 2
