@@ -118,10 +118,21 @@ def build_plant(params: dict):
             dts[0])
 
 
+# the observer parameter of each gain, by the name observers.make_observer takes
+OBSERVER_GAINS = {'r1': 'ftdob.r1', 'r2': 'ftdob.r2', 'c': 'ftdob.c', 'k': 'ldob.k',
+                  'w': 'eso.w'}
+
+
 def observer_gains(p: dict) -> dict:
     """Return the observer gains by the names make_observer takes."""
-    return {'r1': p['ftdob.r1'], 'r2': p['ftdob.r2'], 'c': p['ftdob.c'], 'k': p['ldob.k'],
-            'w': p['eso.w']}
+    return {gain: p[name] for gain, name in OBSERVER_GAINS.items()}
+
+
+def observer_gain_parameters(kind: str) -> tuple:
+    """Return the parameters of the gains observer type ``kind`` has (its ``gains()``)."""
+    p = check_types('observer', {'observer_type': kind})
+    has = _observer(p).gains()
+    return tuple(name for gain, name in OBSERVER_GAINS.items() if gain in has)
 
 
 def _observer(p: dict):

@@ -37,11 +37,9 @@ from ftdob_ros.core.metrics import window_last_cycles
 from ftdob_ros.core.simulator import run as simulate
 from ftdob_ros.core.timebase import to_ns
 
-# the gains searched per observer type, as parameters and as make_observer takes them
-TUNED = {'ftdob': {'ftdob.r1': 'r1', 'ftdob.r2': 'r2', 'ftdob.c': 'c'},
-         'ftdob_sign': {'ftdob.r1': 'r1', 'ftdob.r2': 'r2'},
-         'ldob': {'ldob.k': 'k'},
-         'eso': {'eso.w': 'w'}}
+# the parameters searched per observer type: the gains it has (none has no gains)
+TUNED = {kind: builders.observer_gain_parameters(kind) for kind in obs.OBSERVER_TYPES
+         if builders.observer_gain_parameters(kind)}
 SPAN = 10.0           # each gain searched over [g0 / SPAN, g0 SPAN] (a decade either way)
 CHATTER_BOUND = 1.25  # TV(u) of the tuned gains at most this times the untuned gains'
 SETS = 1000           # gain sets per observer type
@@ -166,9 +164,8 @@ def evaluate(node_params: dict, kind: str, names, gains: np.ndarray, *, duration
         plant, sensor, _nominal, dt_ns = builders.build_plant(p['plant'])
         b = block.shape[0]
         plant.x = tuple(np.full(b, float(c)) for c in plant.x)
-        kwargs = builders.observer_gains(obs_p)
-        kwargs.update({TUNED[kind][n]: block[:, j] for j, n in enumerate(names)})
-        observer = obs.make_observer(kind, nominal, **kwargs)
+        gains_p = dict(obs_p, **{n: block[:, j] for j, n in enumerate(names)})
+        observer = obs.make_observer(kind, nominal, **builders.observer_gains(gains_p))
         controller = builders.build_controller(p['controller'])
         # checked once on the results (non-finite values) instead of at every call
         observer.validate = controller.validate = False
