@@ -107,6 +107,35 @@ def test_a_bag_analyses_like_the_sim_result(tmp_path, dc_motor, storage):
         assert _same(from_bag[key], offline[key]), (key, from_bag[key], offline[key])
 
 
+def test_the_series_carry_the_applied_input(tmp_path, dc_motor):
+    # a bag: joint_states effort of each sample, the last state of a stamp (as the series
+    # keeps it), NaN where a state has none or it is not finite
+    n = dc_motor.t_ns.size
+    odd = {3: float('nan'), 4: float('inf'), 5: None}   # sample -> its effort (None: none)
+    with BagWriter(tmp_path / 'bag') as bag:
+        bag.add_topic(T.JOINT_STATES, T.MSG_TYPES[T.JOINT_STATES])
+        for k in range(n):
+            h = _header(dc_motor.t_ns[k])
+            effort = odd.get(k, dc_motor.effort[k])
+            states = [effort + 1.0] if k == 7 else []   # a stamp sent twice: the last counts
+            for value in states + [effort]:
+                msg = JOINT_STATE(h, ['motor_joint'], _floats(dc_motor.y[k, 0]),
+                                  _floats(dc_motor.y[k, 1]),
+                                  _floats() if value is None else _floats(value))
+                bag.write(T.JOINT_STATES, int(dc_motor.t_ns[k]),
+                          TS.serialize_cdr(msg, JOINT_STATE.__msgtype__))
+    series = read_run(tmp_path / 'bag')
+    expected = dc_motor.effort.copy()
+    expected[list(odd)] = np.nan
+    np.testing.assert_array_equal(series.effort, expected)
+    assert series.meta['u_source'] == 'effort'   # no commands: u from the next state's effort
+    assert read_run(record(dc_motor, tmp_path / 'full')).meta['u_source'] == 'command'
+    # a sim result: its effort, as the plant publishes it
+    sim = from_sim(dc_motor)
+    np.testing.assert_array_equal(sim.effort, dc_motor.effort)
+    assert sim.meta['u_source'] == 'command'
+
+
 def test_ftdob_analyze_a_bag_and_a_sim_result(tmp_path, dc_motor):
     bag = record(dc_motor, tmp_path / 'graph_run')
     npz = dc_motor.save(tmp_path / 'result.npz')

@@ -1,8 +1,10 @@
 """
 ``ftdob identify``: theta1..theta3 of the DC motor model (36) from recorded runs.
 
-Every input, a rosbag2 bag or an ``ftdob sim --out`` result (``.npz``), gives one
-:class:`~ftdob_ros.core.identify.Record` per namespace and joint it holds; the records of
+Every input, a rosbag2 bag or an ``ftdob sim --out`` result (``.npz``), is read as
+``ftdob analyze`` reads it (:func:`ftdob_ros.analysis.analyze.load_series`: one
+:class:`~ftdob_ros.core.series.RunSeries` per namespace and joint) and each run gives one
+:class:`~ftdob_ros.core.identify.Record`; the records of
 one joint (from every input) are identified together by
 :func:`ftdob_ros.core.identify.identify`. The result is a report, a JSON file and a params
 overlay that sets ``nominal.*`` of the observer and the controller (and the plant's, which
@@ -17,23 +19,18 @@ not see the driver's saturation or delay.
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 import sys
-import zipfile
 
 import numpy as np
 
 from ftdob_ros import topics
-from ftdob_ros.bag.errors import BagError
-from ftdob_ros.bag.load import load
-from ftdob_ros.bag.series import build_series
-from ftdob_ros.bag.series import choose_namespace
+from ftdob_ros.analysis.analyze import AnalyzeError
+from ftdob_ros.analysis.analyze import load_series
 from ftdob_ros.core import identify as core
 from ftdob_ros.core import params as P
 from ftdob_ros.core.models import Coulomb
-from ftdob_ros.core.simulator import SimResult
-from ftdob_ros.core.timebase import header_ns
-from ftdob_ros.messages import finite
 
 PROG = 'ftdob identify'
 INPUT_SOURCES = ('effort', 'command')
@@ -59,66 +56,27 @@ class JointRecords:
         self.notes: list[str] = []
 
 
-def _effort_of(msg, joint: str) -> float:
-    """Return the joint's effort in a JointState, NaN where it has none (or not finite)."""
-    names = list(msg.name)
-    if joint in names:
-        i = names.index(joint)
-    elif not names and len(msg.position) == 1:
-        i = 0
-    else:
-        return float('nan')
-    if i >= len(msg.effort):
-        return float('nan')
-    value = float(msg.effort[i])
-    return value if finite(value) else float('nan')
-
-
-def _bag_records(path: Path, input_source: str) -> list:
-    """Return [(namespace, joint, several, Record, notes)] of every run of a bag."""
-    loaded = load(path)
+def _records(path: Path, runs: list, input_source: str) -> list:
+    """Return [(namespace, joint, several, Record, notes)] of the runs of one input."""
+    per_namespace = Counter(series.meta.get('namespace', '') for series in runs)
     out = []
-    for ns in loaded.namespaces() or [choose_namespace(path, loaded, None)]:
-        messages = loaded.in_namespace(ns, loaded.messages)
-        states = messages.get(topics.JOINT_STATES) or []
-        names = list(states[0].name) if states else []
-        several = len(names) > 1
-        for joint in (names if several else [None]):
-            series = build_series(path, loaded, joint, ns)
-            joint = series.meta['joint_name']
-            notes = []
-            if input_source == 'effort':
-                last = {}
-                for msg in states:   # the last message of a stamp, as the series keeps
-                    last[header_ns(msg)] = _effort_of(msg, joint)
-                effort = np.array([last.get(t, float('nan')) for t in series.t_ns.tolist()])
-            else:
-                if not messages.get(topics.JOINT_COMMANDS):
-                    raise IdentifyError(f'{path}: no {topics.qualified(ns, "joint_commands")} '
-                                        'in the bag for --input command')
-                notes += [n for n in series.meta.get('missing', []) if n.startswith('u:')]
-                # the command answering state k is applied over (t_k, t_k+1]: sample k + 1's
-                effort = np.append(np.nan, series.u[:-1])
-            label = f'{path.name}' + (f' {ns}' if ns else '') + (f' {joint}' if several else '')
-            out.append((ns, joint, several, core.Record(series.t_ns, series.position,
-                                                        series.velocity, effort, label),
-                        notes))
-    return out
-
-
-def _sim_records(path: Path, input_source: str) -> list:
-    """Return [(namespace, joint, several, Record, notes)] of an ``ftdob sim`` result."""
-    result = SimResult.load(path)
-    joints = result.joints
-    several = result.u.ndim > 1
-    out = []
-    for j, joint in enumerate(joints):
-        r = result.joint(j)
-        effort = r.effort if input_source == 'effort' else np.append(np.nan, r.u_cmd[:-1])
-        label = path.name + (f' {joint}' if several else '')
-        out.append(('', joint or P.DEFAULT_JOINT, several,
-                    core.Record(np.asarray(r.t_ns, dtype=np.int64), r.y[:, 0], r.y[:, 1],
-                                effort, label), []))
+    for series in runs:
+        ns = series.meta.get('namespace', '')
+        joint = series.meta.get('joint_name') or P.DEFAULT_JOINT
+        several = per_namespace[ns] > 1   # a run of several joints gives one series each
+        notes = []
+        if input_source == 'effort':
+            effort = series.effort
+        else:
+            if series.meta.get('u_source') != 'command':
+                raise IdentifyError(f'{path}: no {topics.qualified(ns, "joint_commands")} '
+                                    'in the bag for --input command')
+            notes += [n for n in series.meta.get('missing', []) if n.startswith('u:')]
+            # the command answering state k is applied over (t_k, t_k+1]: sample k + 1's
+            effort = np.append(np.nan, series.u[:-1])
+        label = path.name + (f' {ns}' if ns else '') + (f' {joint}' if several else '')
+        out.append((ns, joint, several, core.Record(series.t_ns, series.position,
+                                                    series.velocity, effort, label), notes))
     return out
 
 
@@ -138,19 +96,11 @@ def load_records(path, *, input_source: str = 'effort') -> list:
     """
     if input_source not in INPUT_SOURCES:
         raise ValueError(f'input_source must be one of {INPUT_SOURCES}, got {input_source!r}')
-    path = Path(path)
-    if not path.exists():
-        raise IdentifyError(f'{path} does not exist')
     try:
-        if path.suffix == '.npz' and path.is_file():
-            return _sim_records(path, input_source)
-        return _bag_records(path, input_source)
-    except IdentifyError:
-        raise
-    except BagError as err:
+        runs = load_series(path)
+    except AnalyzeError as err:
         raise IdentifyError(str(err)) from err
-    except (ValueError, KeyError, OSError, EOFError, zipfile.BadZipFile) as err:
-        raise IdentifyError(f'cannot read {path}: {err}') from err
+    return _records(Path(path), runs, input_source)
 
 
 def collect(paths, *, joint: str | None = None, input_source: str = 'effort') -> dict:

@@ -15,12 +15,13 @@ from ftdob_ros.core.series import RunSeries
 
 def from_sim(result, label: str | None = None) -> RunSeries:
     """Return the RunSeries of an ``ftdob sim`` result (SimResult)."""
-    meta = dict(result.meta)
+    meta = dict(result.meta, u_source='command')
     return RunSeries(label=label or meta.get('observer_type', 'sim'),
                      t_ns=np.asarray(result.t_ns, dtype=np.int64),
                      position=result.y[:, 0], velocity=result.y[:, 1] if result.y.shape[1] > 1
                      else np.zeros(len(result.t_ns)),
-                     u=result.u_cmd, x1d=None if result.ref is None else result.ref[:, 0],
+                     u=result.u_cmd, effort=result.effort,
+                     x1d=None if result.ref is None else result.ref[:, 0],
                      d=result.d, d_hat=result.d_hat, meta=meta)
 
 

@@ -99,7 +99,7 @@ def build_series(path, loaded, joint_name: str | None, namespace: str = '') -> R
     joint = meta['joint_name']
     several = len(first_names) > 1
     bag = _Topics(namespace, messages)
-    u = _input(bag, t_ns, effort, joint, notes)
+    u, meta['u_source'] = _input(bag, t_ns, effort, joint, notes)
     # a multi-joint graph publishes one JointState per sample for all joints (effort: d or
     # d_hat), a one-joint graph an AccelStamped
     d = _at_stamps(bag, topics.JOINT_DISTURBANCES, _joint_effort(joint), 'd', t_ns, notes) \
@@ -124,8 +124,10 @@ def build_series(path, loaded, joint_name: str | None, namespace: str = '') -> R
         label = f'{joint} {label}'
     if namespace:
         label = f'{namespace} {label}'
+    # the applied input of each sample (the last state of a stamp, as the series keeps)
+    applied = np.where(np.isfinite(effort), effort, np.nan)
     return RunSeries(label=label, t_ns=t_ns, position=position, velocity=velocity, u=u,
-                     x1d=x1d, d=d, d_hat=d_hat, meta=meta)
+                     effort=applied, x1d=x1d, d=d, d_hat=d_hat, meta=meta)
 
 
 def _parse_custom(custom: dict, notes: list) -> dict:
@@ -293,7 +295,7 @@ def _at_stamps(bag, topic, value, field, t_ns, notes, *, first=False):
 
 def _input(bag, t_ns, effort, joint_name, notes):
     """
-    Return u at each sample, or None.
+    Return (u at each sample, or None; where it came from, 'command', 'effort' or None).
 
     The command answering each sample (stamped with its stamp); without commands the input
     the plant applied (JointState.effort of the next sample).
@@ -308,16 +310,17 @@ def _input(bag, t_ns, effort, joint_name, notes):
     if bag.messages.get(topics.JOINT_COMMANDS):
         # the command computed for the state (a lockstep re-send repeats it; the zero a
         # deactivated controller sends last is not its answer)
-        return _at_stamps(bag, topics.JOINT_COMMANDS, command, 'u', t_ns, notes, first=True)
+        u = _at_stamps(bag, topics.JOINT_COMMANDS, command, 'u', t_ns, notes, first=True)
+        return u, None if u is None else 'command'
     if not np.isnan(effort).all() and t_ns.size > 1:
         # JointState.effort of sample k+1 is the input applied over (t_k, t_k+1]
         u = np.append(effort[1:], effort[-1])
         notes.append(f'no {bag.name(topics.JOINT_COMMANDS)} in the bag: u is the applied '
                      f'input ({bag.name(topics.JOINT_STATES)} effort of the next sample)')
-        return np.where(np.isnan(u), 0.0, u)
+        return np.where(np.isnan(u), 0.0, u), 'effort'
     notes.append(f'no {bag.name(topics.JOINT_COMMANDS)} and no '
                  f'{bag.name(topics.JOINT_STATES)} effort: u not available')
-    return None
+    return None, None
 
 
 def _reference(bag, t_ns, joint, notes):

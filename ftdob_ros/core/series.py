@@ -28,14 +28,19 @@ class RunSeries:
     position, velocity : ndarray
         Measured x1 [rad], x2 [rad/s].
     u : ndarray or None
-        Commanded input u_k [V].
+        Commanded input u_k [V] (``meta['u_source']`` says where it came from).
+    effort : ndarray or None
+        The input applied over (t_{k-1}, t_k] [V]: ``JointState.effort`` of sample k, as
+        this package's plant publishes it (a driver may publish measured effort instead);
+        NaN where a sample has none, or it is not finite.
     x1d : ndarray or None
         Reference position [rad].
     d, d_hat : ndarray or None
         True lumped disturbance and its estimate [rad/s^2].
     meta : dict
-        Configuration (observer type, gains, scenario), and ``missing``: what the source
-        did not have.
+        Configuration (observer type, gains, scenario), ``u_source`` ('command': the
+        command answering each sample, 'effort': the applied input of the next sample) and
+        ``missing``: what the source did not have.
 
     """
 
@@ -44,6 +49,7 @@ class RunSeries:
     position: np.ndarray
     velocity: np.ndarray
     u: np.ndarray | None = None
+    effort: np.ndarray | None = None
     x1d: np.ndarray | None = None
     d: np.ndarray | None = None
     d_hat: np.ndarray | None = None
