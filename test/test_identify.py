@@ -24,6 +24,7 @@ from ftdob_ros.core import params as P
 from ftdob_ros.core.models import Coulomb
 from ftdob_ros.core.scenarios import simulate_params
 from ftdob_ros.core.scenarios import SIX_MOTORS
+from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
 from ftdob_ros.graph import config
 from ftdob_ros.graph.graph_params import apply_overrides
 from graph_helpers import run_graph
@@ -112,6 +113,19 @@ def test_centred_velocity_and_standstill():
     ok = np.zeros(100)
     got = list(core._stretches(t_ns, ok, ok, ok, mask))
     assert got == [(0, 31, False), (39, 100, True)]
+
+
+def test_a_gap_is_longer_than_the_longest_step_a_plant_integrates():
+    # a stalled realtime plant integrates up to MAX_STEP_SAMPLES periods as one step (its
+    # next state's effort covers them); anything longer is time it did not simulate
+    dt = 1_000_000
+    ok, still = np.zeros(100), np.zeros(100, dtype=bool)
+    for samples, cut in ((MAX_STEP_SAMPLES, False), (MAX_STEP_SAMPLES + 1, True)):
+        h = np.full(99, dt)
+        h[50] = samples * dt
+        t_ns = np.concatenate([[0], np.cumsum(h)])
+        got = list(core._stretches(t_ns, ok, ok, ok, still))
+        assert got == ([(0, 51, False), (51, 100, False)] if cut else [(0, 100, False)])
 
 
 # -- recovering the actual motor ------------------------------------------------------------

@@ -66,6 +66,7 @@ import numpy as np
 from ftdob_ros.core.models import Coulomb
 from ftdob_ros.core.models import dc_motor_nominal
 from ftdob_ros.core.models import FrictionModel
+from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
 from ftdob_ros.core.timebase import NS_PER_S
 
 THETA_NAMES = ('theta1', 'theta2', 'theta3')
@@ -89,10 +90,11 @@ SETTLE_TAUS = 20.0
 BLOCK_S = 1.0
 # fewer independent blocks than this give no usable variance estimate
 MIN_BLOCKS = 10
-# a sample interval longer than this many median intervals is a gap (a lost sample, whose
-# input is unknown): the filter restarts. A realtime plant that wakes late integrates up to
-# 10 intervals as one with the input held, and its next state's effort covers them all
-GAP_FACTOR = 12.0
+# a sample interval longer than the longest step a plant integrates (this many median
+# intervals) is a gap, a lost sample or a stall whose input is unknown: the filter restarts.
+# No margin: a step of the full length whose stamps jitter past it is cut too, which costs
+# a restart (the settling) but never integrates across time the plant did not simulate
+GAP_FACTOR = float(MAX_STEP_SAMPLES)
 # the column-scaled regressor matrix must be better conditioned than this: beyond it the
 # data cannot tell (a combination of) the parameters apart
 MAX_CONDITION = 200.0

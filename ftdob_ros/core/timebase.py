@@ -9,6 +9,10 @@ compute bit-identical sample times and step lengths.
 from __future__ import annotations
 
 NS_PER_S = 1_000_000_000
+# the longest step a plant integrates at once, in sample periods: a realtime plant whose
+# timer stalls integrates at most this many, with the input held, and its next state's
+# effort covers them all; a longer interval between two states is time it did not simulate
+MAX_STEP_SAMPLES = 10
 
 
 def seconds(ns: int) -> float:

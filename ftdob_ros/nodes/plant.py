@@ -32,6 +32,7 @@ from ftdob_ros.core.metrics import percentile
 from ftdob_ros.core.simulator import actuate
 from ftdob_ros.core.simulator import measure
 from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
 from ftdob_ros.core.timebase import next_due
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
@@ -46,7 +47,6 @@ from ftdob_ros.nodes.inputs import FUTURE
 from ftdob_ros.nodes.inputs import OUT_OF_ORDER
 
 START_RESEND_NS = 200_000_000   # lockstep start-up: sample 0 again for nodes that came late
-MAX_STEP_SAMPLES = 10           # realtime: a stalled timer integrates at most this many dt
 
 
 class PlantNode(GraphNode):
