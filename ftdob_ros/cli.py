@@ -175,7 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('reproduce', help='all scenarios x observers: tables, figures, JSON')
     p.add_argument('--out', help='directory for the PNG figures')
-    p.add_argument('--json', help='write {scenario: {observer: {metric: value}}} here')
+    p.add_argument('--json', help='write {scenario: {observer: {metric: value}}} here (with '
+                   '--tuned: {"scenarios": that, "tuned_gains": {scenario: {observer: the '
+                   'search}}})')
     p.add_argument('--format', default='table', choices=('table', 'markdown', 'csv', 'json'))
     p.add_argument('--tuned', action='store_true', help="add Remark 7's fair comparison: each "
                    'observer with its own tuned gains (ftdob tune, seed 0) on the experiment '

@@ -98,8 +98,6 @@ def render_tables(metrics: dict, fmt: str = 'table') -> str:
     """One table per scenario."""
     blocks = []
     for name, by_obs in metrics.items():
-        if name not in SCENARIOS:   # (tuned_gains)
-            continue
         sc = SCENARIOS[name]
         rows = list(by_obs.items())
         cols = tables.TABLE1 + tuple(c for c in tables.EXTRA if c[0] in ('est_max', 'est_rms'))
@@ -145,20 +143,24 @@ def reproduce(out_dir=None, json_path=None, fmt='table', tuned=False) -> dict:
     """
     Run everything, print-ready text in ``['text']``, figures in ``['figures']``.
 
-    ``tuned`` adds the rows of :func:`run_tuned` and their gains (``metrics['tuned_gains']``).
+    ``['metrics']`` is {scenario: {row: {metric: value}}}. ``tuned`` adds the rows of
+    :func:`run_tuned` ('<observer> tuned') to their scenarios and their gains beside them
+    (``['tuned_gains']``, {scenario: {observer: Tuned.summary()}}, None without ``tuned``).
+    The JSON file holds the metrics, or with ``tuned``
+    {'scenarios': metrics, 'tuned_gains': gains}.
     """
     runs = run_all()
-    gains = {}
+    gains = None
     if tuned:
         extra, gains = run_tuned()
         for name, by_obs in extra.items():
             runs[name].update(by_obs)
     metrics = metrics_of(runs)
-    if gains:
-        metrics['tuned_gains'] = gains
     made = write_figures(runs, out_dir) if out_dir else []
     if json_path:
         path = Path(json_path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(metrics, indent=2, sort_keys=True))
-    return {'metrics': metrics, 'figures': made, 'text': render_tables(metrics, fmt)}
+        document = metrics if gains is None else {'scenarios': metrics, 'tuned_gains': gains}
+        path.write_text(json.dumps(document, indent=2, sort_keys=True))
+    return {'metrics': metrics, 'tuned_gains': gains, 'figures': made,
+            'text': render_tables(metrics, fmt)}
