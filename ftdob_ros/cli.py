@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser('identify', help='theta1..theta3 of the DC motor model (36) from '
                        'recorded runs: estimates, 95 %% intervals, a params overlay')
-    p.add_argument('paths', nargs='+', metavar='BAG', help='rosbag2 directories (or .mcap/.db3 '
+    p.add_argument('paths', nargs='*', metavar='BAG', help='rosbag2 directories (or .mcap/.db3 '
                    'files) and/or ftdob sim results (.npz) of one motor; record one with '
                    'ftdob bringup --params config/identify.yaml --record DIR')
     p.add_argument('--joint', metavar='NAME', help='identify this joint only (default: every '
@@ -265,6 +265,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help='u from joint_states effort, the applied input (default), or from '
                    'joint_commands, for a driver whose effort is not its input (misses '
                    'its saturation and delay)')
+    p.add_argument('--coverage', type=int, default=None, metavar='N',
+                   help='instead of inputs: simulate the excitation run of '
+                   'config/identify.yaml with N load-noise seeds (offline), identify each and '
+                   'print per parameter the largest relative error and how many of the N 95 '
+                   '%% intervals held the true theta of the simulated motor (--json: the '
+                   'figures)')
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser('tune', help='observer gains searched on the batch simulator: least '

@@ -361,6 +361,31 @@ def test_recipe_file_is_generated():
     apply_overrides(params)
 
 
+def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
+    js = tmp_path / 'coverage.json'
+    assert cli.main(['identify', '--coverage', '2', '--json', str(js)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith('ftdob identify --coverage 2: ') and 'seeds 1..2' in lines[0]
+    assert lines[1].split() == ['parameter', 'true', 'largest', 'error', '95', '%',
+                                'intervals', 'holding', 'it']
+    got = json.loads(js.read_text())
+    truth = _truth(core.excitation_params())
+    assert list(got) == list(core.THETA_NAMES)
+    for row, name in zip(lines[3:6], core.THETA_NAMES):
+        fig = got[name]
+        assert fig['true'] == truth[name] and fig['runs'] == 2
+        assert 0.0 <= fig['max_relative_error'] < TOLERANCE
+        assert 0 <= fig['covered'] <= 2
+        assert row.split() == [name, f'{truth[name]:.6g}',
+                               f'{100 * fig["max_relative_error"]:.3g}', '%',
+                               str(fig['covered']), 'of', '2']
+    # it simulates its own runs
+    assert cli.main(['identify', '--coverage', '2', str(js)]) == 2
+    assert cli.main(['identify', '--coverage', '0']) == 2
+    assert cli.main(['identify']) == 2
+    assert 'or --coverage N' in capsys.readouterr().err
+
+
 # -- the graph -------------------------------------------------------------------------------
 
 def _recipe_sets() -> list:

@@ -56,8 +56,12 @@ class JointRecords:
         self.notes: list[str] = []
 
 
-def _records(path: Path, runs: list, input_source: str) -> list:
-    """Return [(namespace, joint, several, Record, notes)] of the runs of one input."""
+def _records(runs: list, input_source: str, *, source: str, name: str) -> list:
+    """
+    Return [(namespace, joint, several, Record, notes)] of the runs of one input.
+
+    ``source`` names the input in messages, ``name`` begins the records' labels.
+    """
     per_namespace = Counter(series.meta.get('namespace', '') for series in runs)
     out = []
     for series in runs:
@@ -69,12 +73,12 @@ def _records(path: Path, runs: list, input_source: str) -> list:
             effort = series.effort
         else:
             if series.meta.get('u_source') != 'command':
-                raise IdentifyError(f'{path}: no {topics.qualified(ns, "joint_commands")} '
+                raise IdentifyError(f'{source}: no {topics.qualified(ns, "joint_commands")} '
                                     'in the bag for --input command')
             notes += [n for n in series.meta.get('missing', []) if n.startswith('u:')]
             # the command answering state k is applied over (t_k, t_k+1]: sample k + 1's
             effort = np.append(np.nan, series.u[:-1])
-        label = path.name + (f' {ns}' if ns else '') + (f' {joint}' if several else '')
+        label = name + (f' {ns}' if ns else '') + (f' {joint}' if several else '')
         out.append((ns, joint, several, core.Record(series.t_ns, series.position,
                                                     series.velocity, effort, label), notes))
     return out
@@ -100,7 +104,7 @@ def load_records(path, *, input_source: str = 'effort') -> list:
         runs = load_series(path)
     except AnalyzeError as err:
         raise IdentifyError(str(err)) from err
-    return _records(Path(path), runs, input_source)
+    return _records(runs, input_source, source=str(path), name=Path(path).name)
 
 
 def collect(paths, *, joint: str | None = None, input_source: str = 'effort') -> dict:
@@ -150,6 +154,72 @@ def identify_joint(group: JointRecords, *, bias: bool = False, coulomb: Coulomb 
         raise IdentifyError(f'{err}; {RECIPE}') from err
     result.notes = group.notes + result.notes
     return result
+
+
+def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
+             coulomb: Coulomb | None = None, bandwidth: float = core.BANDWIDTH) -> dict:
+    """
+    Return how often the 95 % intervals hold the truth, over ``runs`` simulated recipes.
+
+    The excitation run (``core.excitation_params``: the simulated dc_motor plant with its
+    actual parameters) is simulated offline with the load-noise seeds 1..``runs`` (seed 1
+    is config/identify.yaml's), and each run is identified as a recorded one is.
+
+    Returns
+    -------
+    dict
+        {theta name: {'true', 'max_relative_error', 'covered', 'runs'}}: the plant's
+        theta (``core.true_theta``), the largest |estimate / true - 1|, and how many of
+        the intervals held the true value.
+
+    Raises
+    ------
+    IdentifyError
+        A run cannot be identified.
+
+    """
+    from ftdob_ros.analysis.series import from_sim
+    from ftdob_ros.core.scenarios import simulate_params
+
+    if not (isinstance(runs, int) and runs >= 1):
+        raise ValueError(f'runs must be an integer >= 1, got {runs!r}')
+    params = core.excitation_params()
+    truth = core.true_theta(P.check_types('plant', params['plant']))
+    out = {n: {'true': truth[n], 'max_relative_error': 0.0, 'covered': 0, 'runs': runs}
+           for n in core.THETA_NAMES}
+    for seed in range(1, runs + 1):
+        params['plant']['load_torque'] = core.excitation_load(seed)
+        result = simulate_params(params, core.EXCITATION_DURATION_S)
+        group = JointRecords('', result.meta['joint_name'], several=False)
+        for *_, rec, notes in _records([from_sim(result)], input_source,
+                                       source=f'seed {seed}', name=f'seed {seed}'):
+            group.records.append(rec)
+            group.notes += notes
+        r = identify_joint(group, bias=bias, coulomb=coulomb, bandwidth=bandwidth)
+        for n, fig in out.items():
+            lo, hi = r.interval(n)
+            fig['max_relative_error'] = max(fig['max_relative_error'],
+                                            abs(r[n] / truth[n] - 1.0))
+            fig['covered'] += int(lo <= truth[n] <= hi)
+    return out
+
+
+def coverage_report(figures: dict) -> str:
+    """Return the text of :func:`coverage`: per parameter the truth, the error, the hits."""
+    runs = next(iter(figures.values()))['runs']
+    lines = [f'{PROG} --coverage {runs}: the excitation run of {RECIPE_FILE}, simulated with '
+             f'load-noise seeds 1..{runs}, identified each']
+    rows = [('parameter', 'true', 'largest error', '95 % intervals holding it')]
+    rows += [(n, f'{f["true"]:.6g}', f'{100.0 * f["max_relative_error"]:.3g} %',
+              f'{f["covered"]} of {f["runs"]}') for n, f in figures.items()]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for i, row in enumerate(rows):
+        lines.append(('  ' + '  '.join(c.ljust(w) if j in (0, 3) else c.rjust(w)
+                                       for j, (c, w) in enumerate(zip(row, widths))))
+                     .rstrip())
+        if i == 0:
+            lines.append('  ' + '  '.join('-' * w for w in widths))
+    return '\n'.join(lines)
 
 
 def as_json(results: dict) -> dict:
@@ -282,8 +352,9 @@ def main_identify(args) -> int:
     ----------
     args : argparse.Namespace
         ``paths``, ``joint``, ``out``, ``json``, ``bias``, ``coulomb``, ``coulomb_slope``,
-        ``bandwidth`` and ``input`` as the ``identify`` subcommand of :mod:`ftdob_ros.cli`
-        defines them; None takes the default (the nominal model's S_f, ``core.BANDWIDTH``).
+        ``bandwidth``, ``input`` and ``coverage`` as the ``identify`` subcommand of
+        :mod:`ftdob_ros.cli` defines them; None takes the default (the nominal model's S_f,
+        ``core.BANDWIDTH``). ``coverage`` N runs :func:`coverage` instead of reading inputs.
 
     Returns
     -------
@@ -298,6 +369,11 @@ def main_identify(args) -> int:
     coulomb = Coulomb(args.coulomb or nominal['nominal.coulomb'],
                       args.coulomb_slope or nominal['nominal.coulomb_slope'])
     bandwidth = args.bandwidth or core.BANDWIDTH
+    if args.coverage is not None:
+        return _main_coverage(args, coulomb, bandwidth)
+    if not args.paths:
+        _error('give the runs to identify (BAG or .npz), or --coverage N')
+        return 2
     try:
         groups = collect(args.paths, joint=args.joint, input_source=args.input)
     except IdentifyError as err:
@@ -330,3 +406,27 @@ def main_identify(args) -> int:
               f'(ftdob bringup --params MAIN {args.out}; ros2 run ... --params-file MAIN '
               f'--params-file {args.out})')
     return 1 if failed else 0
+
+
+def _main_coverage(args, coulomb: Coulomb, bandwidth: float) -> int:
+    """Run ``ftdob identify --coverage N``: the report, and the figures to ``--json``."""
+    import json
+
+    if args.paths or args.out or args.joint:
+        _error('--coverage simulates its own runs: give no inputs, --out or --joint')
+        return 2
+    if args.coverage < 1:
+        _error(f'--coverage must be at least 1, got {args.coverage}')
+        return 2
+    try:
+        figures = coverage(args.coverage, input_source=args.input, bias=args.bias,
+                           coulomb=coulomb, bandwidth=bandwidth)
+    except IdentifyError as err:
+        _error(str(err))
+        return 2
+    print(coverage_report(figures))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(figures, indent=2) + '\n')
+        print(f'figures written to {args.json}')
+    return 0

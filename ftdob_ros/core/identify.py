@@ -642,7 +642,15 @@ def _estimate(names, y, phi, cluster, groups, bandwidth, coulomb, notes):
 EXCITATION_DURATION_S = 20.0
 EXCITATION_REFERENCE = {'reference_type': 'chirp', 'amplitude': 1.0, 'frequency': 0.2,
                         'f1': 0.6, 'chirp_duration': EXCITATION_DURATION_S}
-EXCITATION_LOAD = 'noise(std=0.01, cutoff=50.0, seed=1)'
+EXCITATION_LOAD_NOISE = 'noise(std=0.01, cutoff=50.0, seed={seed})'   # bearing torque
+
+
+def excitation_load(seed: int = 1) -> str:
+    """Return the excitation run's load torque: the bearing torque noise of ``seed``."""
+    return EXCITATION_LOAD_NOISE.format(seed=int(seed))
+
+
+EXCITATION_LOAD = excitation_load(1)
 
 
 def excitation_params() -> dict:
