@@ -104,7 +104,7 @@ def test_centred_velocity_and_standstill():
     c = core.centred_velocity(t_ns, v, 0.004)    # samples k - 1 .. k + 2
     assert np.isnan(c[20]) and c[10] == 1.0 and c[60] == -1.0
     assert c[49] == 0.0                           # (1 + 1 - 1 - 1) / 4: the reversal
-    still = core.standstill(t_ns, np.zeros(100), Coulomb('tanh', 500.0))
+    still = core.standstill(core.measured_sf(t_ns, np.zeros(100), Coulomb('tanh', 500.0)))
     assert still.all()
     # a standstill of 5 ms or more cuts the record; the next stretch starts at rest
     mask = np.zeros(100, dtype=bool)
@@ -113,6 +113,21 @@ def test_centred_velocity_and_standstill():
     ok = np.zeros(100)
     got = list(core._stretches(t_ns, ok, ok, ok, mask))
     assert got == [(0, 31, False), (39, 100, True)]
+
+
+def test_sf_is_evaluated_once_per_record(recipe, monkeypatch):
+    # one S_f per sample, for the standstill test and every stretch's regressor alike
+    _, run = recipe
+    calls = []
+    centred = core.centred_velocity
+
+    def counted(*args, **kwargs):
+        calls.append(args)
+        return centred(*args, **kwargs)
+
+    monkeypatch.setattr(core, 'centred_velocity', counted)
+    core.identify([_record(run)])
+    assert len(calls) == 1
 
 
 def test_a_gap_is_longer_than_the_longest_step_a_plant_integrates():

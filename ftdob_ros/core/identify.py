@@ -367,10 +367,22 @@ def centred_velocity(t_ns, velocity, window_s: float = VELOCITY_WINDOW_S) -> np.
     return np.where(known, out, np.nan)
 
 
-def standstill(t_ns, velocity, coulomb: Coulomb) -> np.ndarray:
-    """Return the mask of samples where the motor stands still (S_f within 0.5 % of 0)."""
+def measured_sf(t_ns, velocity, coulomb: Coulomb) -> np.ndarray:
+    """
+    Return S_f(x2) of (36) at each sample, on the centred velocity (NaN where it has none).
+
+    One value per sample of the whole record (a window at a stretch's end holds the
+    measured samples beyond it): the standstill test and the regressor -F[S_f] of every
+    stretch both take it.
+    """
     with np.errstate(invalid='ignore'):
-        return np.abs(coulomb(centred_velocity(t_ns, velocity))) < 0.005
+        return coulomb(centred_velocity(t_ns, velocity))
+
+
+def standstill(s_f) -> np.ndarray:
+    """Return the mask of samples where the motor stands still: S_f within 0.5 % of 0."""
+    with np.errstate(invalid='ignore'):
+        return np.abs(s_f) < 0.005
 
 
 def _stretches(t_ns, position, velocity, effort, still):
@@ -409,7 +421,7 @@ def _stretches(t_ns, position, velocity, effort, still):
         yield start, n, bool(rest_start[start])
 
 
-def _regression(t_ns, position, velocity, effort, coulomb, bias, bandwidth, at_rest):
+def _regression(t_ns, position, s_f, effort, bias, bandwidth, at_rest):
     """
     Return (t_ns, y, Phi) of the filtered (36) over one stretch.
 
@@ -421,7 +433,7 @@ def _regression(t_ns, position, velocity, effort, coulomb, bias, bandwidth, at_r
     # u_k, held over [t_k, t_{k+1}), is the effort of sample k + 1; the last row's u is
     # never used by the filter (it would hold beyond the record)
     u = np.append(effort[1:], 0.0)
-    columns = [position - position[0], u, coulomb(centred_velocity(t_ns, velocity))]
+    columns = [position - position[0], u, s_f]
     hold = [True, False, True]
     if bias:
         columns.append(np.ones(t_ns.size))
@@ -493,11 +505,12 @@ def identify(records, *, coulomb: Coulomb | None = None, bias: bool = False,
         raise ValueError('no records to identify from')
     checked = [_check_record(rec, i) for i, rec in enumerate(records)]
     _check_input(np.concatenate([c[3] for c in checked]))
-    still = [standstill(c[0], c[2], coulomb) for c in checked]
+    s_f = [measured_sf(c[0], c[2], coulomb) for c in checked]
+    still = [standstill(f) for f in s_f]
     _check_motion(np.concatenate(still), np.concatenate([np.isfinite(c[2]) for c in checked]))
     names = THETA_NAMES + ((BIAS_NAME,) if bias else ())
     notes = []
-    y, phi, cluster = _rows(records, checked, still, coulomb, bias, bandwidth, notes)
+    y, phi, cluster = _rows(records, checked, s_f, still, bias, bandwidth, notes)
     groups = int(cluster.max()) + 1
     if groups < MIN_BLOCKS:
         raise IdentificationError(
@@ -537,7 +550,7 @@ def _check_motion(still, measured):
             'a motion too slow for the velocity resolution)')
 
 
-def _rows(records, checked, still, coulomb, bias, bandwidth, notes):
+def _rows(records, checked, s_f, still, bias, bandwidth, notes):
     """
     Return (y, Phi, block) of every usable stretch of every record, stacked.
 
@@ -551,13 +564,13 @@ def _rows(records, checked, still, coulomb, bias, bandwidth, notes):
     """
     ys, phis, blocks = [], [], []
     groups = 0
-    for rec, (t_ns, position, velocity, effort), rest in zip(records, checked, still):
+    for rec, (t_ns, position, velocity, effort), sf, rest in zip(records, checked, s_f, still):
         times = []
         short, short_s = 0, 0.0
         for start, stop, at_rest in _stretches(t_ns, position, velocity, effort, rest):
             sl = slice(start, stop)
-            t_rows, y, phi = _regression(t_ns[sl], position[sl], velocity[sl], effort[sl],
-                                         coulomb, bias, bandwidth, at_rest)
+            t_rows, y, phi = _regression(t_ns[sl], position[sl], sf[sl], effort[sl], bias,
+                                         bandwidth, at_rest)
             if y.size == 0:
                 short += 1
                 short_s += (t_ns[stop - 1] - t_ns[start]) / NS_PER_S
