@@ -163,8 +163,6 @@ class Identification:
         Estimates, in the units of ``UNITS``.
     ci95 : ndarray (p, 2)
         95 % intervals (cluster covariance, t on ``blocks - 1`` dof).
-    std_error : ndarray (p,)
-        Standard errors.
     fit_r2 : float
         R^2 of the filtered equation (36).
     samples : int
@@ -185,7 +183,6 @@ class Identification:
     names: tuple
     theta: np.ndarray
     ci95: np.ndarray
-    std_error: np.ndarray
     fit_r2: float
     samples: int
     blocks: int
@@ -637,9 +634,9 @@ def _estimate(names, y, phi, cluster, groups, bandwidth, coulomb, notes):
         elif value < 0.0 and name != BIAS_NAME:
             notes.append(f'{name} = {value:.4g} < 0 is not physical: the model (36) does '
                          'not describe this motor')
-    return Identification(names=tuple(names), theta=theta, ci95=ci, std_error=se,
-                          fit_r2=r2, samples=rows, blocks=groups, condition=condition,
-                          bandwidth=float(bandwidth), coulomb=coulomb, notes=notes)
+    return Identification(names=tuple(names), theta=theta, ci95=ci, fit_r2=r2, samples=rows,
+                          blocks=groups, condition=condition, bandwidth=float(bandwidth),
+                          coulomb=coulomb, notes=notes)
 
 
 # The excitation run of config/identify.yaml. The reference is a linear chirp rising from
