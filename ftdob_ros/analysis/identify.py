@@ -212,14 +212,20 @@ def coverage_report(figures: dict) -> str:
     rows = [('parameter', 'true', 'largest error', '95 % intervals holding it')]
     rows += [(n, f'{f["true"]:.6g}', f'{100.0 * f["max_relative_error"]:.3g} %',
               f'{f["covered"]} of {f["runs"]}') for n, f in figures.items()]
+    return '\n'.join(lines + _table(rows, left=(0, 3)))
+
+
+def _table(rows: list, *, left: tuple) -> list:
+    """Return the lines of a table indented by two: a header row, a rule, the rows."""
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = []
     for i, row in enumerate(rows):
-        lines.append(('  ' + '  '.join(c.ljust(w) if j in (0, 3) else c.rjust(w)
+        lines.append(('  ' + '  '.join(c.ljust(w) if j in left else c.rjust(w)
                                        for j, (c, w) in enumerate(zip(row, widths))))
                      .rstrip())
         if i == 0:
             lines.append('  ' + '  '.join('-' * w for w in widths))
-    return '\n'.join(lines)
+    return lines
 
 
 def as_json(results: dict) -> dict:
@@ -244,13 +250,7 @@ def report(results: dict) -> str:
                 f'{100.0 * half / abs(value):.2g} %'
             rows.append((name, f'{value:.6g}', f'[{lo:.6g}, {hi:.6g}]', rel,
                          core.UNITS[name]))
-        widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-        for i, row in enumerate(rows):
-            lines.append(('  ' + '  '.join(c.ljust(w) if j in (0, 4) else c.rjust(w)
-                                           for j, (c, w) in enumerate(zip(row, widths))))
-                         .rstrip())
-            if i == 0:
-                lines.append('  ' + '  '.join('-' * w for w in widths))
+        lines += _table(rows, left=(0, 4))
         lines += [f'  note: {n}' for n in r.notes]
     return '\n'.join(lines)
 
