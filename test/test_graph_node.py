@@ -5,9 +5,11 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Empty
 
 from ftdob_ros.nodes.controller import ControllerNode
+from ftdob_ros.nodes.observer import ObserverNode
 from ftdob_ros.nodes.reference import ReferenceNode
 
 
@@ -116,6 +118,26 @@ def test_the_controller_says_whether_a_state_waits_for_its_estimate(domain_id, a
     n = ControllerNode(context=ctx)
     try:
         assert n.status()['waits_for_estimate'] is waits
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('source', ['command', 'command_array'])
+@pytest.mark.parametrize('lockstep, reliable', [(True, True), (False, False)])
+def test_the_observer_takes_its_input_u_reliably_in_lockstep(domain_id, source, lockstep,
+                                                             reliable):
+    # a lost u cannot be recovered in lockstep: the plant re-sends states, not commands
+    ctx = Context()
+    rclpy.init(context=ctx, args=['--ros-args', '-p', f'lockstep:={str(lockstep).lower()}',
+                                  '-p', f'input_source:={source}'])
+    n = ObserverNode(context=ctx)
+    try:
+        topic = n.resolve_topic_name(n.input_topic())
+        subs = [s for s in n.subscriptions if s.topic_name == topic]
+        assert len(subs) == 1
+        got = subs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
+        assert got is reliable
     finally:
         n.destroy_node()
         rclpy.try_shutdown(context=ctx)

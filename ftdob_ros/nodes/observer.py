@@ -100,11 +100,15 @@ class ObserverNode(GraphNode):
         # the input first: the SingleThreadedExecutor serves subscriptions that are ready
         # together in creation order, so a command comes before the state it caused (the
         # EventsExecutor takes them in arrival order, which is that order too)
+        # lockstep: the input u must not be lost (the plant re-sends states, nobody re-sends
+        # a command), so it comes reliably; realtime: the newest one is what is in force
+        input_qos = qos.INPUT_LOCKSTEP if self.lockstep else None
         if self.source == 'command':
-            self.subscription(JointState, self.input_topic(), self._on_command, sub_qos)
+            self.subscription(JointState, self.input_topic(), self._on_command,
+                              input_qos or sub_qos)
         elif self.source == 'command_array':
             self.subscription(Float64MultiArray, self.input_topic(), self._on_array,
-                              qos.LATEST)
+                              input_qos or qos.LATEST)
         self.subscription(JointState, topics.JOINT_STATES, self._on_state, sub_qos)
         self.service(Trigger, '~/reset', self._on_reset)
         self.get_logger().info(f'observer {self.observer!r} on joints {", ".join(self.joints)}'
@@ -198,6 +202,10 @@ class ObserverNode(GraphNode):
             if self._last_out is not None and self._last is not None and \
                     self._last[0] == stamp:
                 self._publish(stamp, *self._last_out)  # lockstep re-send: the same answer
+            elif self._pending is not None and self._pending[0] == stamp:
+                self.throttle.warn('pending', f'the state at {seconds(stamp):.6f} s waits for '
+                                              f'the command of the sample before it on '
+                                              f'{self.input_topic()}')
             return None
         if verdict == 'reset':
             self.resets += 1

@@ -61,3 +61,7 @@ LATEST = best_effort(1)
 
 # realtime observer input: every sample if it keeps up, never a stale backlog
 RECENT = best_effort(5)
+
+# lockstep observer input u (input_source command, command_array): the plant re-sends a
+# state, nobody re-sends a command, so it must come reliably; volatile (no past commands)
+INPUT_LOCKSTEP = reliable_volatile(DATA_DEPTH)
