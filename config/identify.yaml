@@ -35,7 +35,6 @@
       theta3: 2.0
     rate_hz: 1000.0
     substeps: 1
-    use_sim_time: true
 /**/observer:
   ros__parameters:
     eso:
@@ -55,7 +54,6 @@
       theta3: 2.0
     observer_type: none
     u_limit: 10.0
-    use_sim_time: true
 /**/controller:
   ros__parameters:
     beta1: 8.5
@@ -69,7 +67,6 @@
       theta2: 3.6
       theta3: 2.0
     u_limit: 10.0
-    use_sim_time: true
     use_velocity_estimate: false
 /**/reference:
   ros__parameters:
@@ -80,4 +77,3 @@
     lockstep: true
     rate_hz: 100.0
     reference_type: chirp
-    use_sim_time: true

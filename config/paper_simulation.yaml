@@ -22,7 +22,6 @@
       theta3: 0.0
     rate_hz: 10000.0
     substeps: 1
-    use_sim_time: true
 /**/observer:
   ros__parameters:
     eso:
@@ -41,7 +40,6 @@
       theta2: 8.0
       theta3: 0.0
     observer_type: ftdob
-    use_sim_time: true
 /**/controller:
   ros__parameters:
     beta1: 50.0
@@ -53,7 +51,6 @@
       theta1: 5.0
       theta2: 8.0
       theta3: 0.0
-    use_sim_time: true
 /**/reference:
   ros__parameters:
     amplitude: 100.0
@@ -62,4 +59,3 @@
     phase: 0.17453292519943295
     rate_hz: 10000.0
     reference_type: sine
-    use_sim_time: true

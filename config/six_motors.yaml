@@ -67,7 +67,6 @@
       theta3: 2.0
     rate_hz: 1000.0
     substeps: 1
-    use_sim_time: true
 /**/observer:
   ros__parameters:
     eso:
@@ -88,7 +87,6 @@
       theta3: 2.0
     observer_type: ftdob
     u_limit: 0.0
-    use_sim_time: true
 /**/controller:
   ros__parameters:
     beta1: 8.5
@@ -103,7 +101,6 @@
       theta2: 3.6
       theta3: 2.0
     u_limit: 0.0
-    use_sim_time: true
     use_velocity_estimate: true
 /**/reference:
   ros__parameters:
@@ -131,4 +128,3 @@
     lockstep: true
     rate_hz: 1000.0
     reference_type: sine
-    use_sim_time: true

@@ -12,7 +12,7 @@ Arguments (empty means: keep what the params file says):
 - ``params_file``: one parameter file for all nodes (default: the installed
   share/ftdob_ros/config/dc_motor.yaml).
 - ``observer_type``: ftdob, ftdob_sign, ldob, eso or none.
-- ``lockstep``: true or false, on every node (use_sim_time follows it).
+- ``lockstep``: true or false, on every node (in lockstep each node sets use_sim_time).
 - ``duration_s``: plant time after which the plant reports the run complete.
 - ``record``: a bag directory (must not exist); the recorder runs only if it is given.
 - ``storage``: mcap (default) or sqlite3, the bag's storage format.
@@ -105,8 +105,7 @@ def node_overrides(params_file, *, observer_type: str = '', lockstep: str = '',
         out['observer']['observer_type'] = observer_type
     for name, params in out.items():
         if lock is not None or name == 'recorder':
-            params['lockstep'] = effective_lockstep
-            params['use_sim_time'] = effective_lockstep
+            params['lockstep'] = effective_lockstep   # (each node sets use_sim_time from it)
     if duration is not None:
         out['plant']['duration_s'] = duration
     # what bringup adds: the plant waits for every /joint_states subscriber, and the

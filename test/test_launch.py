@@ -58,9 +58,8 @@ def test_overrides_give_the_parameters_bringup_runs_with(tmp_path):
                                          managed=False)
     for name in ('plant', 'observer', 'controller', 'reference', 'recorder'):
         got = dict(from_file.get(name, {}))
-        got.update({k: v for k, v in overrides[name].items() if k != 'use_sim_time'})
+        got.update(overrides[name])
         assert got == expected[name], name
-        assert overrides[name]['use_sim_time'] is False
     # (both sides go through graph_params: its numbers checked on their own too)
     assert overrides['plant']['start_subscribers'] == 3   # observer, controller, recorder
     assert overrides['recorder']['output'] == str(bag)

@@ -52,7 +52,10 @@ class Client(ProbeNode):
 
 
 def test_observer_switch_is_bumpless_and_invalid_values_are_refused(tmp_path, domain_id):
-    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=7.0)
+    # an ideal encoder: each observer's estimate is then smooth, and a bump at a switch
+    # stands out (with 20000 counts each velocity count moves a high-gain one by ~8 rad/s^2)
+    params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=7.0,
+                             sets=['plant.encoder_counts_per_rev=0'])
     bag = tmp_path / 'switch'
     box = {}
     log = []
@@ -85,13 +88,17 @@ def test_observer_switch_is_bumpless_and_invalid_values_are_refused(tmp_path, do
     run = read_run(bag)
     changes = run.meta['observer_changes']
     assert [c[1] for c in changes] == ['ftdob'] + [k for _, k in SWITCHES]
-    d_hat, t = run.d_hat, run.t
-    step = np.abs(np.diff(d_hat))   # step[k-1] = |d_hat_k - d_hat_{k-1}|
-    for t_ns, kind in changes[1:]:
+    t = run.t
+    # bumpless: the switch moves the estimate no further from the true disturbance than
+    # either observer is on its own (a sign FTDOB in its sliding mode jumps to d within a
+    # sample, towards it: that is no bump)
+    error = np.abs(run.d_hat - run.d)
+    for (t_ns, kind), (t_s, _) in zip(changes[1:], SWITCHES):
         k = int(np.searchsorted(run.t_ns, t_ns))
-        around = step[k - 30:k + 30]           # the switch lands in here
-        before = step[k - 130:k - 30]          # the estimate's own change before it
-        assert around.max() <= 1.5 * before.max() + 0.05, \
-            (kind, around.max(), before.max())
+        # the recorder dates a switch on sim time, at (or just after) the clock waited for
+        assert t_s <= t_ns * 1e-9 < t_s + 0.5 and 130 <= k < run.t_ns.size - 130, (kind, t_ns)
+        around = error[k - 5:k + 5].max()            # the switch lands in here
+        own = max(error[k - 130:k - 30].max(), error[k + 30:k + 130].max())
+        assert around <= 1.5 * own + 0.05, (kind, around, own)
     # tracking stays bounded through all switches
     assert np.isfinite(run.e).all() and np.max(np.abs(run.e[t > 1.0])) < 20.0

@@ -185,10 +185,8 @@ def dump_params(node_params: dict, *, header: str = '') -> str:
     """
     doc = {}
     for name, flat in node_params.items():
-        body = dict(flat)
-        if 'lockstep' in body and name in P.NODE_NAMES:
-            body['use_sim_time'] = bool(body['lockstep'])
-        doc[f'/**/{name}'] = {'ros__parameters': _nest(dict(sorted(body.items())))}
+        # (no use_sim_time: a lockstep node sets its own, GraphNode)
+        doc[f'/**/{name}'] = {'ros__parameters': _nest(dict(sorted(flat.items())))}
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=False, width=99)
     if header:
         text = ''.join(f'# {line}\n' if line else '#\n' for line in header.splitlines()) + text

@@ -58,8 +58,9 @@ class GraphNode(LifecycleNode):
     inputs = ()
     own_signals = False
     startup_errors = ()
-    # lockstep: does the node need sim time? One driven by the stamps of its messages does
-    # not, and with use_sim_time off it takes no /clock message per sample
+    # lockstep: does the node run on the plant's /clock (sim time)? One driven by the stamps
+    # of its messages does not, and with use_sim_time off it takes no /clock message per
+    # sample
     follows_clock = True
 
     def __init__(self, **kwargs):
@@ -68,9 +69,11 @@ class GraphNode(LifecycleNode):
         self.params = ParameterSet(self, self.kind, on_applied=self._changed)
         self.throttle = Throttle(self)
         self.lockstep = self.params['lockstep']
-        if self.lockstep and not self.follows_clock and \
-                self.get_parameter('use_sim_time').value:
-            self.set_parameters([Parameter('use_sim_time', value=False)])
+        # the one home of use_sim_time in lockstep: sim time exactly for the nodes that
+        # follow /clock (a params file need not set it; realtime leaves the user's value,
+        # e.g. a bag replayed with its clock)
+        if self.lockstep and self.get_parameter('use_sim_time').value != self.follows_clock:
+            self.set_parameters([Parameter('use_sim_time', value=self.follows_clock)])
         self.joints = P.joints_of(self.kind, self.params.values)
         self.joint = self.joints[0]
         self.one_joint = len(self.joints) == 1
