@@ -8,8 +8,10 @@ from rclpy.context import Context
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ftdob_ros.bag.errors import BagError
 from ftdob_ros.bag.load import load
 from ftdob_ros.nodes import qos
+from ftdob_ros.nodes.diagnostics import ERROR
 from ftdob_ros.nodes.recorder import RecorderNode
 from ftdob_ros.nodes.spin import make_executor
 
@@ -68,11 +70,24 @@ def test_a_failing_storage_is_an_error_status_not_a_crash(tmp_path, domain_id):
         def full_disk(*_args):
             raise OSError(28, 'No space left on device')
 
+        def full_sidecar():
+            raise BagError('cannot write the sidecar: [Errno 28] No space left on device')
+
         recorder.writer._writer.write = full_disk
+        recorder.writer._writer.flush = full_disk
+        recorder.writer._write_sidecar = full_sidecar
         recorder._on_message('/joint_states', b'\x00\x01\x00\x00')
         assert recorder.received == 0
         level, message = recorder.diag.faults['storage']
-        assert 'No space left on device' in message
+        assert level == ERROR and 'No space left on device' in message
+        del recorder.diag.faults['storage']
+        # the flush (timer, deactivate) and the metadata fail the same way
+        flush = [t for t in recorder.timers if t.timer_period_ns == int(0.5e9)]
+        assert len(flush) == 1
+        flush[0].callback()
+        assert 'cannot flush the bag' in recorder.diag.faults['storage'][1]
+        recorder._store('write the metadata', recorder.writer.set_custom, 'k', 'v')
+        assert 'cannot write the metadata' in recorder.diag.faults['storage'][1]
     finally:
         recorder.destroy_node()
         rclpy.try_shutdown(context=ctx)

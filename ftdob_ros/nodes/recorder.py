@@ -135,7 +135,8 @@ class RecorderNode(GraphNode):
         self.subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
                           qos.reliable_volatile(1000), always=True)
         self.timer(0.05, self._discover, clock=clocks.steady_clock(), always=True)
-        self.timer(self.params['flush_period_s'], self.writer.flush,
+        self.timer(self.params['flush_period_s'],
+                   lambda: self._store('flush the bag', self.writer.flush),
                    clock=clocks.steady_clock(), always=True)
         self._discover()
         self.get_logger().info(f'recording {", ".join(self.pending)} to {self.writer.path} '
@@ -157,6 +158,9 @@ class RecorderNode(GraphNode):
             except (ValueError, ImportError, AttributeError) as err:
                 self.throttle.warn(f'type {topic}', f'cannot record {name} ({msgtype}): {err}')
                 continue
+            except BagError as err:
+                self._storage_failed(f'add {name}', err)
+                continue
             self.subscription(
                 cls, topic, lambda raw, t=name: self._on_message(t, raw),
                 compatible_qos([i.qos_profile for i in infos]), raw=True)
@@ -169,21 +173,32 @@ class RecorderNode(GraphNode):
         self.diag.set_phase(f'recording to {self.writer.path}')
 
     def _deactivate(self):
-        self.writer.flush()   # (a paused recording is durable)
+        self._store('flush the bag', self.writer.flush)   # (a paused recording is durable)
 
     def _release(self):
         self._close()
         super()._release()
 
     def _on_message(self, topic, raw):
+        if self._store(f'write {topic}', self.writer.write, topic,
+                       self.get_clock().now().nanoseconds, raw):
+            self.received += 1
+            self.diag.count_in(topic)
+
+    def _store(self, what, action, *args) -> bool:
+        """Run a writer action; tell whether it worked (a failure is an error status)."""
         try:
-            self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
-        except BagError as err:   # (the storage failed: a full disk, a removed directory)
-            self.diag.fault('storage', ERROR, f'cannot write {topic}: {err}')
-            self.throttle.warn('storage', f'cannot write {topic}: {err}')
-            return
-        self.received += 1
-        self.diag.count_in(topic)
+            action(*args)
+        except BagError as err:
+            self._storage_failed(what, err)
+            return False
+        return True
+
+    def _storage_failed(self, what, err):
+        # the storage failed (a full disk, a removed directory): an error status and a
+        # throttled warning, while the node stays up for what can still be done
+        self.diag.fault('storage', ERROR, f'cannot {what}: {err}')
+        self.throttle.warn('storage', f'cannot {what}: {err}')
 
     def _on_param_event(self, event: ParameterEvent):
         namespace, node = topics.split_name(event.node)
@@ -197,7 +212,8 @@ class RecorderNode(GraphNode):
                 t = self.get_clock().now().nanoseconds
                 self.observer_changes.append([t, value])
                 if topics.META_OBSERVER_TYPE not in self.writer.custom:
-                    self.writer.set_custom(topics.META_OBSERVER_TYPE, value)
+                    self._store('write the metadata', self.writer.set_custom,
+                                topics.META_OBSERVER_TYPE, value)
             values[p.name] = value
         if node == 'reference' and topics.META_PERIOD not in self.writer.custom:
             try:
@@ -206,7 +222,8 @@ class RecorderNode(GraphNode):
             except ValueError:
                 period = None
             if period:
-                self.writer.set_custom(topics.META_PERIOD, repr(period))
+                self._store('write the metadata', self.writer.set_custom, topics.META_PERIOD,
+                            repr(period))
 
     def status(self):
         out = {'bag': str(self.writer.path), 'messages': self.received,
