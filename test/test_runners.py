@@ -13,6 +13,7 @@ from ftdob_ros.graph.bringup import bringup
 from ftdob_ros.graph.runners import logger_levels
 from ftdob_ros.graph.runners import Run
 from ftdob_ros.graph.runners import Session
+from ftdob_ros.nodes.controller import ControllerNode
 from graph_helpers import endless_params
 
 
@@ -64,3 +65,24 @@ def test_a_quiet_composed_bringup_leaves_the_process_log_levels(domain_id, capfd
     assert '[observer]' not in logged   # quiet: the nodes' info lines are held back
     assert rclpy.logging.get_logger_effective_level('ftdob_test.other') == default
     assert rclpy.logging.get_logger_level('observer') == LoggingSeverity.UNSET
+
+
+@pytest.mark.graph
+def test_a_failing_callback_does_not_stop_a_composed_graph(domain_id, monkeypatch):
+    calls = []
+    on_reference = ControllerNode._on_reference
+
+    def fails_once(self, msg):
+        calls.append(msg)
+        if len(calls) == 50:
+            raise RuntimeError('a bad message')
+        return on_reference(self, msg)
+
+    monkeypatch.setattr(ControllerNode, '_on_reference', fails_once)
+    lines = []
+    result = bringup(endless_params(True), duration=0.3, compose=True, quiet=True,
+                     domain_id=domain_id, say=lines.append, timeout_s=60.0)
+    assert any('callback failed: RuntimeError: a bad message' in ln for ln in lines), lines
+    # the lost reference is sent again once the clock stands still: the run completes
+    assert result['code'] == 0, lines
+    assert result['nodes'] == {n: 0 for n in ('plant', 'controller', 'observer', 'reference')}

@@ -151,8 +151,16 @@ class Session:
                 os.environ[key] = value
 
     def spin(self, timeout_s=0.05):
-        """Spin the monitor (and, composed, the nodes) once."""
-        self.executor.spin_until_future_complete(self._never, timeout_sec=timeout_s)
+        """
+        Spin the monitor (and, composed, the nodes) once.
+
+        An exception escaping a callback is said and spinning goes on, as a node process's
+        spin does (spin.spin_forever): one bad message must not stop the composed graph.
+        """
+        try:
+            self.executor.spin_until_future_complete(self._never, timeout_sec=timeout_s)
+        except Exception as err:  # noqa: BLE001 - keep the graph up, say what happened
+            self.say(f'bringup: callback failed: {type(err).__name__}: {err}')
 
     def wait(self, timeout_s, dead=lambda: [], tick=None):
         """
@@ -370,17 +378,20 @@ def run_composed(run: Run):
             stack.enter_context(logger_levels(
                 [n.get_logger().name for n in nodes.values()], LoggingSeverity.WARN))
         meter = CpuMeter({'composed': lambda: sum(os.times()[:2])}, session.monitor)
-        failed, wall, cpu = _drive(run, session, LocalTransitions(nodes), meter)
-        for _ in range(5):
-            session.executor.spin_once(timeout_sec=0.02)
-        for name in [n for n in STOP_ORDER if n in nodes]:
-            try:
-                nodes[name].shutdown()
-                codes[name] = 0
-            except Exception as err:  # noqa: BLE001
-                say(f'bringup: {name} failed to shut down: {err}')
-                codes[name] = 1
-            nodes[name].destroy_node()
+        try:
+            failed, wall, cpu = _drive(run, session, LocalTransitions(nodes), meter)
+            for _ in range(5):
+                session.spin(0.02)
+        finally:
+            # every node is shut down (the recorder closes its bag) whatever happened above
+            for name in [n for n in STOP_ORDER if n in nodes]:
+                try:
+                    nodes[name].shutdown()
+                    codes[name] = 0
+                except Exception as err:  # noqa: BLE001
+                    say(f'bringup: {name} failed to shut down: {err}')
+                    codes[name] = 1
+                nodes[name].destroy_node()
     code = 0 if all(c == 0 for c in codes.values()) and not failed else 1
     return {'code': code, 'wall_s': wall, 'nodes': codes, 'monitor': session.monitor,
             'failed': failed, 'cpu': cpu}
