@@ -47,6 +47,9 @@ from ftdob_ros.nodes.inputs import FUTURE
 from ftdob_ros.nodes.inputs import OUT_OF_ORDER
 
 START_RESEND_NS = 200_000_000   # lockstep start-up: sample 0 again for nodes that came late
+# realtime start-up: plant time a graph that has sent no command yet gets to answer its first
+# states before the watchdog says so (the input is zero meanwhile either way)
+FIRST_COMMAND_GRACE_NS = 1_000_000_000
 
 
 class PlantNode(GraphNode):
@@ -277,7 +280,7 @@ class PlantNode(GraphNode):
             u = self._last_cmd[0]
             if self.diag.clear('watchdog'):
                 self.throttle.info('watchdog back', 'commands are back: watchdog released')
-        elif self._last_cmd is not None or self.k > 1000:
+        elif self._last_cmd is not None or self.t_ns > FIRST_COMMAND_GRACE_NS:
             self.throttle.warn('watchdog', f'no command for {self.params["command_timeout_s"]:g}'
                                            f' s: input set to zero (watchdog)')
             self.diag.fault('watchdog', WARN, 'watchdog: input zeroed')
