@@ -64,9 +64,17 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
 
     ``duration`` is already in node_params (plant.duration_s) unless given. Every node
     runs in ``namespace`` ('' for the root: the data topics are then /joint_states and so
-    on). Returns
-    {'code', 'summary' (lines), 'table1' (Me, mu_e, sigma_e or None), 'stats' (the
-    plant's timing), 'bag', 'wall_s', 'nodes': {name: exit code}}.
+    on). Returns {'code', 'summary' (lines), 'table1' (Me, mu_e, sigma_e or None),
+    'table1_joints' (per joint, several joints), 'stats' (the plant's timing), 'bag',
+    'wall_s', 'nodes' ({name: exit code}), 'failed' (the nodes that failed a transition
+    or exited early, and 'timeout'), 'cpu' ({node: fraction of a core})}.
+
+    Raises
+    ------
+    BringupError
+        The parameters cannot run (the bag exists, the namespace is invalid, ...): nothing
+        was started.
+
     """
     if duration is not None:
         node_params = apply_overrides(node_params, duration=duration)
@@ -76,23 +84,23 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
     if not d and timeout_s is None:
         say('no duration: running until Ctrl-C')
     domain = domain_id if domain_id is not None else launcher.private_domain_id()
-    tmp = tempfile.TemporaryDirectory(prefix='ftdob_bringup_')
-    stats_file = Path(tmp.name) / 'plant_stats.json'
-    collect = collect and not record  # with a bag, the summary reads the bag
-    node_params = graph_params(node_params, record=record, storage=storage, collect=collect,
-                               params_file=params_file, scenario=scenario)
-    node_params['plant']['stats_file'] = str(stats_file)
-    if record:
-        Path(record).parent.mkdir(parents=True, exist_ok=True)
-    params_path = _write_params(node_params, tmp.name)
-    say(f'bringup: {"lockstep" if lockstep else "realtime"}, observer '
-        f'{node_params["observer"].get("observer_type", "ftdob")}, ROS_DOMAIN_ID={domain}'
-        f'{f", namespace {namespace}" if namespace else ""}'
-        f'{", composed" if compose else ""}{f", recording to {record}" if record else ""}')
-    run = Run(node_params, params_path, domain, namespace=namespace,
-              joints=tuple(graph_joints(node_params)), say=say, quiet=quiet,
-              timeout_s=timeout_s, collect=collect)
-    try:
+    with tempfile.TemporaryDirectory(prefix='ftdob_bringup_') as tmp:
+        stats_file = Path(tmp) / 'plant_stats.json'
+        collect = collect and not record  # with a bag, the summary reads the bag
+        node_params = graph_params(node_params, record=record, storage=storage,
+                                   collect=collect, params_file=params_file,
+                                   scenario=scenario)
+        node_params['plant']['stats_file'] = str(stats_file)
+        if record:
+            Path(record).parent.mkdir(parents=True, exist_ok=True)
+        params_path = _write_params(node_params, tmp)
+        say(f'bringup: {"lockstep" if lockstep else "realtime"}, observer '
+            f'{node_params["observer"].get("observer_type", "ftdob")}, ROS_DOMAIN_ID={domain}'
+            f'{f", namespace {namespace}" if namespace else ""}'
+            f'{", composed" if compose else ""}{f", recording to {record}" if record else ""}')
+        run = Run(node_params, params_path, domain, namespace=namespace,
+                  joints=tuple(graph_joints(node_params)), say=say, quiet=quiet,
+                  timeout_s=timeout_s, collect=collect)
         result = run_composed(run) if compose else run_processes(run)
         stats = json.loads(stats_file.read_text()) if stats_file.exists() else None
         result['stats'] = stats
@@ -101,8 +109,6 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
             node_params, result['wall_s'], result.pop('monitor', None),
             bag=record if record and Path(record).exists() else None, stats=stats)
         return result
-    finally:
-        tmp.cleanup()
 
 
 def main_bringup(args) -> int:
