@@ -85,8 +85,8 @@ def load_params_files(paths) -> dict:
 
     A later file sets a node's parameter over an earlier one's (an overlay, such as
     ``ftdob identify --out`` writes, may name only some nodes and parameters). The merged
-    parameters of every node are checked against its specs; the first file must describe
-    the graph (plant and observer at least).
+    parameters of every node are checked against its specs, and together the files must
+    describe the graph (plant and observer at least).
 
     Raises
     ------
@@ -114,7 +114,7 @@ def load_params_files(paths) -> dict:
         out[name] = {k: v for k, v in flat.items() if k != 'use_sim_time'}
     for needed in ('plant', 'observer'):
         if needed not in out:
-            raise ConfigError(f'{paths[0]}: no parameters for node {needed!r}')
+            raise ConfigError(f'{where}: no parameters for node {needed!r}')
     return out
 
 
@@ -217,7 +217,8 @@ def scenario_yaml(name: str) -> str:
 
     sc = get_scenario(name)
     header = (f'{name}: {sc.title}\n'
-              f'Generated from ftdob_ros.core.scenarios (test_config checks they agree).\n'
+              f'Generated from ftdob_ros.core.scenarios (test_config_docs checks they '
+              f'agree).\n'
               f'A lockstep run of the graph with this file reproduces `ftdob sim {name}`.\n'
               f'Use: ros2 run ftdob_ros <node> --ros-args --params-file config/'
               f'{CONFIG_FILES[name]}')
