@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 import json
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -18,11 +17,13 @@ from diagnostic_msgs.msg import KeyValue
 from rclpy.logging import LoggingSeverity
 
 from ftdob_ros import topics
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.nodes import clocks
 from ftdob_ros.nodes import qos
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 LEVEL_NAMES = {0: 'ok', 1: 'warn', 2: 'error', 3: 'stale'}
+PERIOD_S = 1.0   # a status at least this often [s] (wall clock)
 
 
 def level_value(level) -> int:
@@ -51,7 +52,7 @@ class Diagnostics:
     phase.
     """
 
-    def __init__(self, node, status_fn, period_s: float = 1.0):
+    def __init__(self, node, status_fn):
         self.node = node
         self.status_fn = status_fn
         self.resolve = functools.lru_cache(maxsize=None)(node.resolve_topic_name)
@@ -62,8 +63,8 @@ class Diagnostics:
         self.counts_in = {}
         self.counts_out = {}
         self._last_counts = ({}, {})
-        self._last_t = time.monotonic()
-        node.create_timer(period_s, self.publish, clock=clocks.steady_clock())
+        self._last_ns = clocks.now_steady_ns()
+        node.create_timer(PERIOD_S, self.publish, clock=clocks.steady_clock())
 
     @property
     def level(self):
@@ -119,13 +120,13 @@ class Diagnostics:
         self.counts_out[key] = self.counts_out.get(key, 0) + 1
 
     def _rates(self):
-        now = time.monotonic()
-        dt = max(now - self._last_t, 1e-9)
+        now = clocks.now_steady_ns()
+        dt = max(seconds(now - self._last_ns), 1e-9)
         prev_in, prev_out = self._last_counts
         rin = {k: (v - prev_in.get(k, 0)) / dt for k, v in self.counts_in.items()}
         rout = {k: (v - prev_out.get(k, 0)) / dt for k, v in self.counts_out.items()}
         self._last_counts = (dict(self.counts_in), dict(self.counts_out))
-        self._last_t = now
+        self._last_ns = now
         return rin, rout
 
     def publish(self):

@@ -20,10 +20,15 @@ from ftdob_ros import topics
 from ftdob_ros.core import builders
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import stamp_to_ns
+from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.messages import set_stamp
 from ftdob_ros.nodes import clocks
 from ftdob_ros.nodes import qos
 from ftdob_ros.nodes.graph_node import GraphNode
+
+# lockstep: a clock that has stood still this long [s] (wall clock) gets the current
+# reference again, since the graph waits for it (a lost /reference)
+STILL_S = 0.1
 
 
 class ReferenceNode(GraphNode):
@@ -49,7 +54,7 @@ class ReferenceNode(GraphNode):
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
                 post_callback=self._while_up(self._while_active(self._on_jump)))
-            self.timer(0.1, self._on_still, clock=clocks.steady_clock())
+            self.timer(STILL_S, self._on_still, clock=clocks.steady_clock())
         elif self.lockstep:
             self.subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.CLOCK)
         else:
@@ -75,7 +80,7 @@ class ReferenceNode(GraphNode):
 
     def _on_still(self):
         t_ns = self.get_clock().now().nanoseconds
-        still = clocks.now_steady_ns() - self._last_move_ns > 100_000_000
+        still = clocks.now_steady_ns() - self._last_move_ns > to_ns(STILL_S)
         if self.last_clock is None or (t_ns == self.last_clock and still):
             self._tick_at(t_ns, resend=True)
 
