@@ -1,5 +1,5 @@
 """
-The ``ftdob`` command: sim, reproduce, bench, bringup, analyze, demo.
+The ``ftdob`` command: sim, reproduce, bench, bringup, analyze, identify, tune, params, demo.
 
 Run ``ftdob <command> --help`` for each command's options.
 """
@@ -12,6 +12,7 @@ from pathlib import Path
 import sys
 
 from ftdob_ros.core.observers import OBSERVER_TYPES
+from ftdob_ros.core.scenarios import SCENARIOS
 from ftdob_ros.graph.bench_graph import SECTIONS as BENCH_GRAPH_SECTIONS
 
 
@@ -160,8 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest='command', required=True)
 
     p = sub.add_parser('sim', help='one offline run of a scenario; prints its metrics')
-    p.add_argument('scenario', nargs='?', help='sim_open_square, sim_open_sine, sim_closed, '
-                   'dc_motor')
+    p.add_argument('scenario', nargs='?', help=', '.join(SCENARIOS))
     p.add_argument('--observer', choices=OBSERVER_TYPES, help='observer type (default ftdob)')
     p.add_argument('--dt', type=_positive_float, help='sample period [s]')
     p.add_argument('--duration', type=_positive_float, help='run length [s]')
@@ -201,13 +201,15 @@ def build_parser() -> argparse.ArgumentParser:
                         f'(default: all)')
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser('bringup', help='start the ROS graph (one process per node)')
+    p = sub.add_parser('bringup', help='start the ROS graph (a process per node, or one with '
+                       '--compose)')
     p.add_argument('--params', type=Path, nargs='+', required=True, metavar='FILE',
                    help='ROS 2 params YAMLs of the graph; a later file sets what it names '
                    'over an earlier one (e.g. the overlay of ftdob identify or ftdob tune)')
     p.add_argument('--observer', choices=OBSERVER_TYPES, help='override observer_type')
     p.add_argument('--duration', type=_positive_float, default=None,
-                   help='run length [s] (sim time in lockstep); default: until Ctrl-C')
+                   help="run length [s] (sim time in lockstep); default: the params file's "
+                   'plant.duration_s (0: until Ctrl-C)')
     mode = p.add_mutually_exclusive_group()
     mode.add_argument('--lockstep', dest='lockstep', action='store_true', default=None,
                       help='lockstep timing (default: as the params file says)')

@@ -2,7 +2,7 @@
 The parameter reference of the README, generated from the node specs (so it cannot drift).
 
 ``ftdob params`` prints it; ``ftdob params --write README.md`` replaces the section between
-the markers; test_readme checks that README.md holds exactly this text.
+the markers; test_config_docs checks that README.md holds exactly this text.
 """
 
 from __future__ import annotations

@@ -67,7 +67,7 @@ class ObserverBank:
     joints : sequence of str
         Joint names, in the order of the arrays.
     params : list of dict
-        Each joint's observer parameters (``builders.joint_values``).
+        Each joint's observer parameters (``params.joint_values``).
     key : callable
         key(params) -> hashable: joints with equal keys are computed together.
     build : callable

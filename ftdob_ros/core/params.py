@@ -32,7 +32,8 @@ DEFAULT_JOINT = 'motor_joint'
 
 COMMON = (
     _p('lockstep', False, 'Lockstep timing: the plant waits for the command of each sample '
-       'before it advances; all nodes run on /clock (sim time). False: realtime', read_only=True),
+       "before it advances; the nodes follow the plant's /clock (sim time) or its stamps. "
+       'False: realtime', read_only=True),
     _p('joint_name', DEFAULT_JOINT, 'Name of the joint in JointState messages (the one-joint '
        'form of joint_names)', read_only=True),
     _p('joint_names', [DEFAULT_JOINT], 'The joints of this node, in the order of its message '

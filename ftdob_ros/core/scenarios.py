@@ -16,6 +16,10 @@ The paper's named scenarios, each a complete set of node parameters.
 ``dc_motor_as_printed``
     The same with the reference read as printed, 100 rad, and no input limit (it needs
     about 500 V).
+``six_motors``
+    Not from the paper: six motors of the dc_motor family in one graph, the joints of an
+    arm, each in dc_motor_as_printed's loop with its own inertia, friction, load and sine
+    (see SIX_MOTORS).
 
 The parameter sets are exactly what config/*.yaml hand to the nodes, so ``ftdob sim`` and
 a lockstep run of the ROS graph compute the same thing.

@@ -3,11 +3,12 @@
 
 - lockstep: steps per second of the dc_motor scenario through the four node processes,
   and the same nodes composed in one process;
-- realtime at 1000 Hz and 500 Hz (plant and reference at that rate): the fraction of
-  samples whose command had not arrived when the next sample was due (late), the part of
-  those whose sample went out on a plant tick that woke more than half a period after its
-  due time (the plant's own timer, as the host floor counts), and the latency from
-  publishing a state to receiving its command at the plant (p50, p99);
+- realtime with the plant at 1000 Hz and 500 Hz (the reference at the rate its params give
+  it: 100 Hz in dc_motor's): the fraction of samples whose command had not arrived when the
+  next sample was due (late), the part of those whose sample went out on a plant tick that
+  woke more than half a period after its due time (the plant's own timer, as the host floor
+  counts), and the latency from publishing a state to receiving its command at the plant
+  (p50, p99);
 - tracking: Me of a realtime run against the lockstep one (10 s each);
 - host: the floor this machine sets, before any node runs: the fraction of periods in which
   a bare Python loop, alone, does not wake within half a period of its due time; and the

@@ -8,16 +8,17 @@ The data publishers (/joint_states, /joint_commands, /reference, the estimates,
 with the graph) still gets the first ones; one that matches a restarted node more than 1000
 samples late gets the last 1000. /clock and /diagnostics are reliable and volatile.
 
-The graph's own data subscribers (observer, controller, plant) are best effort and volatile:
+The graph's own data subscribers (observer, controller, plant) are best effort and volatile,
+but for the observer's command input in lockstep (below):
 - they match a driver that publishes best effort (SensorDataQoS) as well as a reliable one;
 - they cost no acknowledgements (``ftdob bench --graph --only lockstep`` measures the
   graph's rate);
-- in lockstep a lost sample is recovered by the protocol itself, and the run stays exact
-  (test_lockstep_loss): the plant re-sends the state and /clock after
-  ``lockstep_timeout_s``, and the observer and controller answer a repeated stamp with
-  the output they already computed; a lost /reference is re-sent by the reference once the
-  clock has stood still for 0.1 s. Each loss stalls the run for up to
-  ``lockstep_timeout_s`` (2 s by default).
+- in lockstep a lost sample is sent again, and the run stays exact (test_lockstep_loss):
+  the plant re-sends the state and /clock after ``lockstep_timeout_s``, and the observer
+  and controller answer a repeated stamp with the output they already computed (so the
+  estimates are re-sent too); the reference re-sends a lost /reference once the clock has
+  stood still for 0.1 s. The observer's command input (``input_source`` command) is
+  reliable. Each loss stalls the run for up to ``lockstep_timeout_s``.
 - in realtime a lost sample is a late one: after a lost estimate the controller answers the
   next state at once with the freshest estimate it has, as when the observer is late.
 """
