@@ -24,7 +24,9 @@
     sample at our sample times. A ratio is python-control's time over ours. python-control
     is a benchmark-only dependency.
 (b) A batch of 1000 mismatched plants (Monte Carlo over the actual theta of (31)) run at
-    once through the same core classes with arrays: member-steps per second.
+    once through the same core classes with arrays: member-steps per second, and the
+    median over the last run's members of their max |e| in the second half of the run
+    (``e_max_median``).
 """
 
 from __future__ import annotations
@@ -218,7 +220,9 @@ def batch_member_steps(members=1000, steps=4000, seed=0):
     Simulate ``members`` plants of (31) at once under the sim_closed LDOB loop.
 
     Their theta is drawn +-20 % around (10, 15, 5); the batch runs as arrays through the
-    core classes. Returns (rate, Me array).
+    core classes. Returns (member-steps per second, e_max): e_max (members,) is each
+    member's max |e| over the second half of the run (not Table 1's Me, which takes the
+    last two reference periods).
     """
     rng = np.random.default_rng(seed)
     actual = FrictionModel(rng.uniform(8.0, 12.0, members), rng.uniform(12.0, 18.0, members),
@@ -280,7 +284,7 @@ def run(repeats: int = 3, python_control_repeats: int = 1) -> dict:
                         'me_relative_difference_nlsys': abs(me_ours - me_nl) / me_nl,
                         'me_relative_difference_nlsys_interconnect': agreement},
         'batch': {'members': 1000, 'member_steps_per_s': statistics.median(rates),
-                  'runs': rates, 'me_median': float(np.median(e_max))},
+                  'runs': rates, 'e_max_median': float(np.median(e_max))},
     }
 
 
@@ -299,6 +303,7 @@ def report(figures: dict) -> str:
         f'  ours vs python-control: Me differs by {100 * c["me_relative_difference"]:.2f} %; '
         f'nlsys vs interconnect: by {c["me_relative_difference_nlsys_interconnect"]:.1e}',
         f'batch of {b["members"]} mismatched plants: '
-        f'{b["member_steps_per_s"] / 1e6:.2f} M member-steps/s (median of {len(b["runs"])})',
+        f'{b["member_steps_per_s"] / 1e6:.2f} M member-steps/s (median of {len(b["runs"])}); '
+        f'median max|e| over the second half {b["e_max_median"]:.6f} rad',
     ]
     return '\n'.join(lines)

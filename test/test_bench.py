@@ -39,7 +39,9 @@ def test_report_gives_both_ratios_and_every_me():
               'me_relative_difference_nlsys_interconnect': 0.0}
     text = bench.report({'closed_loop': closed, 'batch': {'members': 1000,
                                                           'member_steps_per_s': 2e6,
-                                                          'runs': [2e6], 'me_median': 0.1}})
+                                                          'runs': [2e6],
+                                                          'e_max_median': 0.1}})
     assert 'interconnect' in text and 'ratio 20.0x' in text
     assert 'one nlsys' in text and 'ratio 15.0x' in text
     assert 'checks off' in text and 'ratio 22.5x' in text and text.count('Me = ') == 3
+    assert 'max|e| over the second half 0.100000 rad' in text   # the batch's: not Table 1's Me
