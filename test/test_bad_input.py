@@ -11,8 +11,10 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
+from ftdob_ros import messages
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_messages
+from ftdob_ros.nodes import inputs
 from ftdob_ros.nodes import qos
 from graph_helpers import endless_params
 from graph_helpers import Graph
@@ -112,15 +114,17 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     for name in ('/observer', '/controller', '/plant'):
         assert int(status[name]['rejected']) > 0, (name, status.get(name))
     rejected = {k: v for k, v in status['/observer'].items() if k.startswith('rejected ')}
-    for kind in ('non-finite value', 'empty arrays', 'wrong joint name', 'mismatched arrays',
-                 'stamp from the future', 'out of order'):
+    # every kind of messages.KINDS a JointState can have (MALFORMED is a reference's: the
+    # controller's, below) and the stamp checks of nodes.inputs
+    for kind in [k for k in messages.KINDS if k != messages.MALFORMED] + [inputs.FUTURE,
+                                                                          inputs.OUT_OF_ORDER]:
         assert f'rejected /joint_states: {kind}' in rejected, (kind, rejected)
     # the second publisher is seen in the graph and reported
     assert int(status['/observer']['publishers /joint_states']) == 2
     assert any('2 publishers on /joint_states' in ln for ln in g.log('observer'))
     controller = ' '.join(status['/controller'])
-    assert 'non-finite value' in controller and 'malformed message' in controller
-    assert 'rejected /joint_commands: non-finite value' in status['/plant']
+    assert messages.NON_FINITE in controller and messages.MALFORMED in controller
+    assert f'rejected /joint_commands: {messages.NON_FINITE}' in status['/plant']
     msgs = read_messages(g.bag)
     u = np.array([m.effort[0] for m in msgs[topics.JOINT_COMMANDS] if m.header.frame_id != MARK])
     d_hat = np.array([m.accel.angular.z for m in msgs[topics.DISTURBANCE_ESTIMATE]

@@ -9,7 +9,6 @@ with the builder's reason.
 
 from __future__ import annotations
 
-import inspect
 import json
 
 import numpy as np
@@ -205,9 +204,9 @@ def build_controller(params: dict):
 
 def _reference(p: dict) -> refs.Reference:
     p = check_types('reference', p)
-    cls = refs.CLASSES[p['reference_type']]
-    return cls(**{arg: p[REFERENCE_ARGUMENTS.get(arg, arg)]
-                  for arg in inspect.signature(cls).parameters})
+    kind = p['reference_type']
+    return refs.make_reference(kind, **{arg: p[REFERENCE_ARGUMENTS.get(arg, arg)]
+                                        for arg in refs.reference_arguments(kind)})
 
 
 def build_reference(params: dict):

@@ -8,6 +8,7 @@ highest order it provides (``max_order``) and refuses more with a ValueError.
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -270,6 +271,17 @@ CLASSES = {cls.kind: cls for cls in (Sine, SmoothStep, SmoothSquare, Chirp, Cons
 REFERENCE_TYPES = tuple(CLASSES)
 
 
+def _class(kind: str) -> type:
+    if kind not in CLASSES:
+        raise ValueError(f'reference type must be one of {REFERENCE_TYPES}, got {kind!r}')
+    return CLASSES[kind]
+
+
+def reference_arguments(kind: str) -> tuple:
+    """Return the names of the arguments :func:`make_reference` takes for ``kind``."""
+    return tuple(inspect.signature(_class(kind)).parameters)
+
+
 def make_reference(kind: str, **kwargs) -> Reference:
     """
     Build a reference by name: sine, smooth_step, smooth_square, chirp, constant.
@@ -280,9 +292,8 @@ def make_reference(kind: str, **kwargs) -> Reference:
         For an unknown kind, a missing or unknown argument or an invalid value.
 
     """
-    if kind not in CLASSES:
-        raise ValueError(f'reference type must be one of {REFERENCE_TYPES}, got {kind!r}')
+    cls = _class(kind)
     try:
-        return CLASSES[kind](**kwargs)
+        return cls(**kwargs)
     except TypeError as err:
         raise ValueError(f'reference {kind!r}: {err}') from err

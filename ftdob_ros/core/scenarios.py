@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from dataclasses import field
 import math
 
 from ftdob_ros.core import builders
@@ -96,8 +95,6 @@ class Scenario:
         Reference periods for Table 1.
     est_start_s : float
         Start of the estimation-error window [s].
-    figures : dict
-        The paper's figure numbers this scenario reproduces.
 
     """
 
@@ -108,7 +105,6 @@ class Scenario:
     open_loop_input: str = ''
     cycles: int = 2
     est_start_s: float = 0.5
-    figures: dict = field(default_factory=dict)
 
     @property
     def closed_loop(self) -> bool:
@@ -196,11 +192,11 @@ def simulate_params(node_params: dict, duration_s: float, *, open_loop_input: st
                open_loop=parse_profile(open_loop_input), sensor=sensor, meta=meta)
 
 
-def _open(name, title, disturbance, figures):
+def _open(name, title, disturbance):
     plant = dict(_MECH_PLANT, disturbance=disturbance, **_MECH_NOMINAL)
     observer = dict(_SIM_GAINS, **_MECH_NOMINAL)
     return Scenario(name, title, {'plant': plant, 'observer': observer}, 4.0,
-                    open_loop_input='sine(amplitude=10.0, frequency=1.0)', figures=figures)
+                    open_loop_input='sine(amplitude=10.0, frequency=1.0)')
 
 
 _SINE_D = f'sine(amplitude=100.0, frequency=1.0, phase={-math.pi / 3!r})'
@@ -230,17 +226,16 @@ def _dc_motor(name: str, title: str, amplitude: float, input_limit: float, *,
                             lockstep=True, **_MOTOR_NOMINAL),
          'reference': {'reference_type': 'sine', 'amplitude': amplitude, 'frequency': 0.5,
                        'rate_hz': reference_hz, 'lockstep': True}},
-        10.0, figures={'tracking_errors': 8, 'estimate': 9, 'input': 10})
+        10.0)
 
 
 SCENARIOS = {
     'sim_open_square': _open(
         'sim_open_square', 'Section 5.1.1 case 1: square-pulse disturbance, open loop',
-        'square(amplitude=50.0, frequency=0.5, duty=0.5)',
-        {'estimates': 1, 'estimation_errors': 2}),
+        'square(amplitude=50.0, frequency=0.5, duty=0.5)'),
     'sim_open_sine': _open(
         'sim_open_sine', 'Section 5.1.1 case 2: sinusoidal disturbance, open loop',
-        _SINE_D, {'estimation_errors': 3}),
+        _SINE_D),
     'sim_closed': Scenario(
         'sim_closed', 'Section 5.1.2: observer-based backstepping (35), C1/C2/C3',
         {'plant': dict(_MECH_PLANT, disturbance=_SINE_D, lockstep=True, **_MECH_NOMINAL),
@@ -248,7 +243,7 @@ SCENARIOS = {
          'controller': dict(beta1=50.0, beta2=25.0, lockstep=True, **_MECH_NOMINAL),
          'reference': {'reference_type': 'sine', 'amplitude': 100.0, 'frequency': 1.0,
                        'phase': math.pi / 18, 'rate_hz': 10000.0, 'lockstep': True}},
-        4.0, figures={'estimation_errors': 4, 'tracking_errors': 5}),
+        4.0),
     # realtime at 1 kHz: the freshest estimate (one sample old: the controller answers each
     # state at once, two hops instead of three) and a 100 Hz reference (x1d''' = 54 rad/s^3
     # here: a hold error below 0.54 rad/s^2, under 7 % of r2 = 8); ``ftdob bench --graph
@@ -307,7 +302,7 @@ def _six_motors() -> Scenario:
                                     f'{joint}.phase': k * math.pi / 6})
     return Scenario('six_motors', 'Six DC motors of the dc_motor family in one graph (an '
                     "arm's joints), each its own inertia, friction, load and sine", params,
-                    10.0, figures={})
+                    10.0)
 
 
 SCENARIOS['six_motors'] = _six_motors()

@@ -134,12 +134,11 @@ def graph_env(domain_id: int, *, transport: bool = True) -> dict:
 class NodeProcess:
     """One node process with its output relayed line by line (prefixed with its name)."""
 
-    def __init__(self, name: str, args: list, env: dict, *, relay=print, log_path=None):
+    def __init__(self, name: str, args: list, env: dict, *, relay=print):
         self.name = name
         self.cmd = executable(name) + list(args)
         self.lines = []
         self._relay = relay
-        self._log = open(log_path, 'w') if log_path else None
         self.proc = subprocess.Popen(self.cmd, env=env, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, bufsize=1,
                                      start_new_session=True)
@@ -150,9 +149,6 @@ class NodeProcess:
         for line in self.proc.stdout:
             line = line.rstrip('\n')
             self.lines.append(line)
-            if self._log:
-                self._log.write(line + '\n')
-                self._log.flush()
             if self._relay is not None:
                 self._relay(f'[{self.name}] {line}')
 
@@ -175,9 +171,6 @@ class NodeProcess:
         except subprocess.TimeoutExpired:
             return None
         self._reader.join(timeout=2.0)
-        if self._log:
-            self._log.close()
-            self._log = None
         return code
 
     def cpu_seconds(self) -> float | None:
