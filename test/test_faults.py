@@ -375,7 +375,9 @@ def test_the_graph_stops_cleanly_after_the_fault(request, fault):
 
 # --- a killed peer stalls nobody ---------------------------------------------------------
 
-HOGS = 2           # busy processes: with Fast DDS's defaults, 2 of 3 such runs stood 1-2 s
+# busy processes: the stall a killed peer can cause (Fast DDS's shared memory waiting on the
+# dead process's port, README) shows when the survivors compete for the cores
+HOGS = 2
 GAP_BOUND_S = 0.5  # generous: ftdob bench --graph --only faults measures the figure
 
 

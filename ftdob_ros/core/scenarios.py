@@ -52,10 +52,9 @@ _SIM_GAINS = {'ftdob.r1': 125.0, 'ftdob.r2': 100.0, 'ftdob.c': 5.0, 'ldob.k': 12
 # Section 5.2: the nominal DC motor model (36): theta = (Kt/J, B/J, tau_c/J)
 _MOTOR_NOMINAL = P.nominal_params(models.dc_motor_nominal())
 
-# The simulated motor is not the identified model. Each difference has a physical cause,
-# fixed before any run (nothing here was tuned towards a result):
-# the torque constant is left at its identified value: identification measures the ratio
-# theta1 = Kt/J directly, and the mismatch the issue names is in inertia and friction.
+# The simulated motor is not the identified model; each difference has a physical cause.
+# The torque constant keeps its identified value: identification measures the ratio
+# theta1 = Kt/J directly; the mismatch is in inertia and friction.
 DC_MOTOR_MISMATCH = {
     'motor.Kt': 0.15,
     # inertia 10 % above the identified value: coupling and encoder hub left out
@@ -268,7 +267,7 @@ PAPER = ('sim_open_square', 'sim_open_sine', 'sim_closed', 'dc_motor', 'dc_motor
 # Six motors of the dc_motor family in one graph, the six joints of an arm: the identified
 # nominal model for all, each actual motor as dc_motor_as_printed's (Kt as identified, a sharp
 # Coulomb characteristic, the same encoder) with its own inertia (the links and payload it
-# carries), friction and load. Fixed from that picture before any run:
+# carries), friction and load:
 # joint: (J [kg m^2], B [N m s/rad], tau_c [N m], load tau_L(t) [N m], x1d amplitude [rad])
 SIX_MOTORS = {
     # base: the whole arm's inertia about it; a payload picked up at 5 s
