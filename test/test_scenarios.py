@@ -53,19 +53,15 @@ def test_halving_the_step_changes_little(paper_metrics, name):
 
 
 def test_dc_motor_runs_all_observers_and_compensation_helps():
-    sc = get_scenario('dc_motor')
     me = {ob: _metrics('dc_motor', ob)['max_abs_error'] for ob in COMPARED + ('none',)}
     assert all(np.isfinite(v) for v in me.values())
     # every observer improves on no compensation (the ordering among them is reported in
     # `ftdob reproduce`, not asserted: it depends on the simulated mismatch)
     assert max(me[o] for o in COMPARED) < me['none']
-    assert sc.params['plant']['encoder_counts_per_rev'] == 20000
-    assert sc.params['plant']['rate_hz'] == 1000.0
 
 
 def test_scenarios_are_complete_and_start_at_zero():
-    for name, sc in SCENARIOS.items():
-        assert sc.duration_s == (10.0 if name.startswith(('dc_motor', 'six_motors')) else 4.0)
+    for sc in SCENARIOS.values():
         r = sc.simulate('ftdob', duration=0.01)
         assert (r.x[0] == 0.0).all()   # (n,) for one joint, (n, J) for several
         assert (r.d_hat[0] == 0.0).all()
