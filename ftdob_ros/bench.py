@@ -94,7 +94,7 @@ def closed_loop_ours(duration=4.0, checks=False):
     """Me of the sim_closed LDOB loop from our simulator (see :func:`sim_closed_ldob`)."""
     r = sim_closed_ldob(duration, checks)
     return M.table1(r.t, r.e, get_scenario('sim_closed').period(),
-                    2)['max_abs_error']
+                    M.TABLE1_CYCLES)['max_abs_error']
 
 
 # The sim_closed loop as the python-control formulations write it: (31), (33), (35).
@@ -202,7 +202,7 @@ def python_control_x1(system, duration=4.0, dt=1e-4):
 def _python_control_me(system, duration, dt):
     T, x1 = python_control_x1(system, duration, dt)
     e = x1 - np.array([_ref(t)[0] for t in T])
-    return M.table1(T, e, 1.0, 2)['max_abs_error']
+    return M.table1(T, e, 1.0, M.TABLE1_CYCLES)['max_abs_error']
 
 
 def closed_loop_python_control(duration=4.0, dt=1e-4):

@@ -11,6 +11,8 @@ import json
 from pathlib import Path
 import sys
 
+from ftdob_ros.core.metrics import EST_START_S
+from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.observers import OBSERVER_TYPES
 from ftdob_ros.core.scenarios import SCENARIOS
 from ftdob_ros.graph.bench_graph import SECTIONS as BENCH_GRAPH_SECTIONS
@@ -61,7 +63,7 @@ def cmd_sim(args) -> int:
             raise CliError('--duration is needed with --params and no scenario')
         result = simulate_params(node_params, duration, meta={'params_file': files})
         # Table 1 over the scenario's cycles if one is named; the period from the reference
-        cycles, est_start = (sc.cycles, sc.est_start_s) if sc else (2, 0.5)
+        cycles, est_start = (sc.cycles, sc.est_start_s) if sc else (TABLE1_CYCLES, EST_START_S)
         period = None
     else:
         if not args.scenario:
@@ -234,12 +236,13 @@ def build_parser() -> argparse.ArgumentParser:
                        'sim results')
     p.add_argument('paths', nargs='+', metavar='BAG', help='rosbag2 directories (or .mcap/.db3 '
                    'files) and/or ftdob sim results (.npz)')
-    p.add_argument('--cycles', type=int, default=2, help='reference periods for Table 1')
+    p.add_argument('--cycles', type=int, default=TABLE1_CYCLES,
+                   help='reference periods for Table 1')
     p.add_argument('--period', type=_positive_float, default=None,
                    help='reference period [s] (default: from the recorded reference)')
     p.add_argument('--plot', metavar='DIR', help='write the comparison figures into DIR')
     p.add_argument('--format', default='table', choices=('table', 'markdown', 'csv', 'json'))
-    p.add_argument('--est-start', type=float, default=0.5,
+    p.add_argument('--est-start', type=float, default=EST_START_S,
                    help='estimation errors over t >= this many seconds [s]')
     p.set_defaults(func=cmd_analyze)
 

@@ -75,7 +75,8 @@ def write_figures(runs, out_dir) -> list:
         add(figures.overlay(cl, 'est_error', out_dir / 'fig04_sim_closed_errors.png',
                             ylabel='estimation error d_hat - d [rad/s^2]',
                             xlim=window('sim_closed'),
-                            title='Fig. 4: estimation errors in closed loop (t >= 0.5 s)'))
+                            title='Fig. 4: estimation errors in closed loop (t >= '
+                                  f'{SCENARIOS["sim_closed"].est_start_s:g} s)'))
         add(figures.overlay(cl, 'e', out_dir / 'fig05_sim_closed_tracking.png',
                             ylabel='tracking error e [rad]', xlim=window('sim_closed'),
                             title='Fig. 5: tracking errors of C1 (FTDOB), C2 (LDOB), C3 (ESO)'))

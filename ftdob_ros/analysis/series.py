@@ -45,8 +45,8 @@ def from_sim_runs(result) -> list:
     return out
 
 
-def analyze(series: RunSeries, *, cycles: int = 2, period: float | None = None,
-            est_start_s: float = 0.5) -> dict:
+def analyze(series: RunSeries, *, cycles: int = M.TABLE1_CYCLES, period: float | None = None,
+            est_start_s: float = M.EST_START_S) -> dict:
     """
     All metrics of one run.
 

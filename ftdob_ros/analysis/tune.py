@@ -15,6 +15,7 @@ from pathlib import Path
 import sys
 
 from ftdob_ros.core import builders
+from ftdob_ros.core import metrics as M
 from ftdob_ros.core import tune as T
 from ftdob_ros.core.scenarios import COMPARED
 from ftdob_ros.core.scenarios import get_scenario
@@ -46,9 +47,9 @@ def target(args) -> tuple:
         period = args.period or builders.reference_period(node_params.get('reference', {}))
         if not period:
             raise TuneCliError('the reference is not periodic: give --period (the window of '
-                               'the cost is the last two periods)')
+                               f'the cost is the last {M.TABLE1_CYCLES} periods)')
         name = ' + '.join(str(p) for p in args.params)
-        return name, node_params, float(duration), float(period), 2
+        return name, node_params, float(duration), float(period), M.TABLE1_CYCLES
     if not args.scenario:
         raise TuneCliError('give a SCENARIO (e.g. dc_motor) or --params FILE')
     sc = get_scenario(args.scenario)
@@ -65,8 +66,8 @@ def kinds_of(observer: str) -> tuple:
     return COMPARED if observer == 'all' else (observer,)
 
 
-def tune_all(node_params, kinds, *, duration_s, period_s, cycles=2, sets=T.SETS, seed=0,
-             chatter_bound=T.CHATTER_BOUND) -> dict:
+def tune_all(node_params, kinds, *, duration_s, period_s, cycles=M.TABLE1_CYCLES, sets=T.SETS,
+             seed=0, chatter_bound=T.CHATTER_BOUND) -> dict:
     """Return {kind: Tuned} for every observer type of ``kinds``."""
     return {k: T.tune(node_params, k, duration_s=duration_s, period_s=period_s,
                       cycles=cycles, sets=sets, seed=seed, chatter_bound=chatter_bound)

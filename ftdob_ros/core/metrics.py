@@ -12,6 +12,13 @@ import math
 import numpy as np
 
 
+# Table 1 of the paper: Me, mu_e, sigma_e over the last two reference periods (Section 5.2)
+TABLE1_CYCLES = 2
+# the estimation errors (est_max, est_rms) from this time on [s]: past the start-up
+# transient of observers that start from d_hat = 0
+EST_START_S = 0.5
+
+
 class MetricsError(ValueError):
     """The series cannot give the requested metric."""
 
@@ -37,7 +44,7 @@ def _weights(t):
     return np.append(dt, dt[-1])
 
 
-def window_last_cycles(t, period: float, cycles: int = 2):
+def window_last_cycles(t, period: float, cycles: int = TABLE1_CYCLES):
     """Boolean mask of the last ``cycles`` reference periods of the record."""
     t = np.asarray(t, dtype=float)
     if not period > 0.0:
@@ -54,7 +61,7 @@ def window_last_cycles(t, period: float, cycles: int = 2):
     return t >= end - span - 1e-12
 
 
-def table1(t, e, period: float, cycles: int = 2) -> dict:
+def table1(t, e, period: float, cycles: int = TABLE1_CYCLES) -> dict:
     """
     Table 1 of the paper over the last ``cycles`` periods.
 
@@ -83,7 +90,7 @@ def integral_criteria(t, e) -> dict:
             'itae': float(np.sum(tau * np.abs(e) * w))}
 
 
-def estimation_error(t, d_hat, d, t_start: float = 0.5) -> dict:
+def estimation_error(t, d_hat, d, t_start: float = EST_START_S) -> dict:
     """Max and RMS of d_hat - d over t >= t_start: ``est_max``, ``est_rms`` [rad/s^2]."""
     t, d_hat = _series(t, d_hat, 'estimates')
     _, d = _series(t, d, 'disturbances')

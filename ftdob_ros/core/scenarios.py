@@ -34,6 +34,8 @@ import math
 from ftdob_ros.core import builders
 from ftdob_ros.core import models
 from ftdob_ros.core import params as P
+from ftdob_ros.core.metrics import EST_START_S
+from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.profile_spec import parse_profile
 from ftdob_ros.core.simulator import run
 from ftdob_ros.core.simulator import SimResult
@@ -102,8 +104,8 @@ class Scenario:
     params: dict
     duration_s: float
     open_loop_input: str = ''
-    cycles: int = 2
-    est_start_s: float = 0.5
+    cycles: int = TABLE1_CYCLES
+    est_start_s: float = EST_START_S
 
     @property
     def closed_loop(self) -> bool:

@@ -34,6 +34,7 @@ import sys
 import time
 
 from ftdob_ros.core.metrics import percentile
+from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.timebase import next_due
 from ftdob_ros.core.timebase import woke_late
 from ftdob_ros.graph import config
@@ -372,7 +373,7 @@ def report(f: dict) -> str:
                      f'survivors {_num(1e3 * r["longest_gap_s"], ".1f", " ms")} ({gaps})')
     t = f['tracking']
     if t:
-        lines.append(f'  Me (last 2 periods of 10 s): lockstep '
+        lines.append(f'  Me (last {TABLE1_CYCLES} periods of 10 s): lockstep '
                      f'{_num(t["lockstep"], ".4f", " rad")}, realtime '
                      f'{_num(t["realtime"], ".4f", " rad")}')
     return '\n'.join(lines)

@@ -15,6 +15,7 @@ from ftdob_ros.analysis import figures
 from ftdob_ros.analysis import tables
 from ftdob_ros.analysis.series import analyze
 from ftdob_ros.bag.reader import read_run
+from ftdob_ros.core import metrics as M
 from ftdob_ros.core.scenarios import COMPARED
 from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import bringup
@@ -45,7 +46,7 @@ def main_demo(args) -> int:
     runs = [read_run(b) for b in bags]
     rows = []
     for run in runs:
-        m = analyze(run, cycles=2)
+        m = analyze(run, cycles=M.TABLE1_CYCLES)
         for note in m.pop('notes'):
             print(f'note: {run.label}: {note}')
         rows.append((run.label, m))
@@ -53,7 +54,8 @@ def main_demo(args) -> int:
     print(tables.render(rows, 'table', tables.TABLE1 + (
         ('est_rms', 'RMS d~ [rad/s^2]'), ('u_rms', 'RMS u [V]'),
         ('u_total_variation', 'TV(u) [V]')),
-        title='Table 1 (last two reference periods), dc_motor through the graph'))
+        title=f'Table 1 (last {M.TABLE1_CYCLES} reference periods), dc_motor through the '
+              'graph'))
     print()
     print(tables.render(tables.paper_rows(), 'table', tables.TABLE1,
                         title='Table 1 of the paper'))

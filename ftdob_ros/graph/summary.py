@@ -62,10 +62,10 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
             continue
         who = f'{joint}: ' if len(tracks) > 1 else ''
         try:
-            tables[joint] = table1 = M.table1(t, e, period, 2)
+            tables[joint] = table1 = M.table1(t, e, period, M.TABLE1_CYCLES)
             lines.append(f'{who}Me = {table1["max_abs_error"]:.6g} rad   mu_e = '
                          f'{table1["mean_abs_error"]:.6g} rad   sigma_e = '
-                         f'{table1["std_error"]:.6g} rad   (last 2 periods)')
+                         f'{table1["std_error"]:.6g} rad   (last {M.TABLE1_CYCLES} periods)')
         except M.MetricsError as err:
             lines.append(f'{who}Table 1 not available: {err}')
     first = next(iter(tables.values()), None)
