@@ -48,19 +48,19 @@ def cmd_sim(args) -> int:
     from ftdob_ros.analysis.series import from_sim_runs
     from ftdob_ros.core.scenarios import get_scenario
     from ftdob_ros.core.scenarios import simulate_params
+    from ftdob_ros.core.scenarios import with_overrides
 
     if args.params:
         from ftdob_ros.graph.config import load_params_files
-        node_params = load_params_files(args.params)
+        node_params = with_overrides(load_params_files(args.params), args.observer, dt=args.dt)
         files = ' + '.join(str(p) for p in args.params)
-        if args.observer:
-            node_params['observer']['observer_type'] = args.observer
-        if args.dt:
-            node_params['plant']['rate_hz'] = 1.0 / args.dt
         sc = get_scenario(args.scenario) if args.scenario else None
-        duration = args.duration or (sc.duration_s if sc else None)
-        if duration is None:
-            raise CliError('--duration is needed with --params and no scenario')
+        # as bringup: --duration, else the file's plant.duration_s (0: until stopped)
+        duration = (args.duration or node_params['plant'].get('duration_s')
+                    or (sc.duration_s if sc else None))
+        if not duration:
+            raise CliError('--duration is needed: the params file sets no plant.duration_s '
+                           '(0: until stopped) and no SCENARIO is given')
         result = simulate_params(node_params, duration, meta={'params_file': files})
         # Table 1 over the scenario's cycles if one is named; the period from the reference
         cycles, est_start = (sc.cycles, sc.est_start_s) if sc else (TABLE1_CYCLES, EST_START_S)
@@ -165,8 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('sim', help='one offline run of a scenario; prints its metrics')
     p.add_argument('scenario', nargs='?', help=', '.join(SCENARIOS))
     p.add_argument('--observer', choices=OBSERVER_TYPES, help='observer type (default ftdob)')
-    p.add_argument('--dt', type=_positive_float, help='sample period [s]')
-    p.add_argument('--duration', type=_positive_float, help='run length [s]')
+    p.add_argument('--dt', type=_positive_float, help='sample period [s]: 1/rate_hz of the '
+                   'plant and the reference')
+    p.add_argument('--duration', type=_positive_float,
+                   help="run length [s] (default: the scenario's; with --params the file's "
+                   "plant.duration_s if > 0, else the scenario's)")
     p.add_argument('--params', type=Path, nargs='+', metavar='FILE',
                    help="ROS 2 params YAMLs (as given to the nodes) instead of the scenario's "
                    'parameters; a later file sets what it names over an earlier one (an '

@@ -114,16 +114,7 @@ class Scenario:
 
     def node_params(self, observer: str | None = None, *, dt: float | None = None) -> dict:
         """Return {node: params} with ``observer_type`` (and the sample period) overridden."""
-        out = copy.deepcopy(self.params)
-        if observer is not None:
-            out['observer']['observer_type'] = observer
-        if dt is not None:
-            if not dt > 0.0 or not math.isfinite(dt):
-                raise ValueError(f'dt must be > 0, got {dt!r}')
-            out['plant']['rate_hz'] = 1.0 / dt
-            if 'reference' in out:
-                out['reference']['rate_hz'] = 1.0 / dt
-        return out
+        return with_overrides(self.params, observer, dt=dt)
 
     def period(self) -> float | None:
         """Return the reference period [s] for Table 1."""
@@ -150,6 +141,26 @@ class Scenario:
         return simulate_params(node_params, duration if duration is not None
                                else self.duration_s, open_loop_input=self.open_loop_input,
                                meta={'scenario': self.name})
+
+
+def with_overrides(node_params: dict, observer: str | None = None, *,
+                   dt: float | None = None) -> dict:
+    """
+    Return a copy of {node: params} with ``observer_type`` and the sample period overridden.
+
+    ``dt`` [s] sets the plant's rate_hz to 1/dt and the reference's (if there is one) with
+    it: the rule of ``ftdob sim --dt`` for a scenario and for a params file alike.
+    """
+    out = copy.deepcopy(node_params)
+    if observer is not None:
+        out['observer']['observer_type'] = observer
+    if dt is not None:
+        if not dt > 0.0 or not math.isfinite(dt):
+            raise ValueError(f'dt must be > 0, got {dt!r}')
+        out['plant']['rate_hz'] = 1.0 / dt
+        if 'reference' in out:
+            out['reference']['rate_hz'] = 1.0 / dt
+    return out
 
 
 def simulate_params(node_params: dict, duration_s: float, *, open_loop_input: str = '',
