@@ -188,7 +188,12 @@ class DCMotorParameters:
 
 
 def mechanical_actual() -> FrictionModel:
-    """Actual parameters of the mechanical system (31): theta = (10, 15, 5), S_f = sign."""
+    """
+    Return the actual mechanical system (31): theta = (10, 15, 5), S_f = sign.
+
+    The one definition the sim scenarios, the plant's mechanical.* defaults and the tests
+    share.
+    """
     return FrictionModel(10.0, 15.0, 5.0, Coulomb('sign'), name='mechanical_actual')
 
 

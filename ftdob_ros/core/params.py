@@ -58,6 +58,7 @@ def nominal_params(model) -> dict:
 
 
 _N = nominal_params(models.dc_motor_nominal())  # defaults: the paper's DC motor (36)
+_MECH = models.mechanical_actual()               # the actual mechanical system (31)
 
 NOMINAL = (
     _p('nominal.theta1', _N['nominal.theta1'], 'Nominal input gain theta1 = Kt/J of (36)/(32)',
@@ -81,9 +82,9 @@ PLANT = COMMON + (
     _p('motor.J', 0.05, 'Actual rotor + load inertia', 'kg m^2', 1e-9, BIG),
     _p('motor.B', 0.18, 'Actual viscous friction', 'N m s/rad', 0.0, BIG),
     _p('motor.tau_c', 0.1, 'Actual Coulomb friction torque', 'N m', 0.0, BIG),
-    _p('mechanical.theta1', 10.0, 'Actual theta1 of (31)', 'rad/s^2/V', 1e-9, BIG),
-    _p('mechanical.theta2', 15.0, 'Actual theta2 of (31)', '1/s', 0.0, BIG),
-    _p('mechanical.theta3', 5.0, 'Actual theta3 of (31)', 'rad/s^2', 0.0, BIG),
+    _p('mechanical.theta1', _MECH.theta1, 'Actual theta1 of (31)', 'rad/s^2/V', 1e-9, BIG),
+    _p('mechanical.theta2', _MECH.theta2, 'Actual theta2 of (31)', '1/s', 0.0, BIG),
+    _p('mechanical.theta3', _MECH.theta3, 'Actual theta3 of (31)', 'rad/s^2', 0.0, BIG),
     _p('coulomb', 'tanh', 'Actual Coulomb friction shape S_f', choices=models.COULOMB_MODELS),
     _p('coulomb_slope', 500.0, 'Slope of tanh(slope x2) in the actual S_f', 's/rad', 1e-9, BIG),
     _p('disturbance', '', "External disturbance d(t) entering x2' as a profile spec, e.g. "

@@ -44,9 +44,11 @@ from ftdob_ros.core.timebase import to_ns
 COMPARED = ('ftdob', 'ldob', 'eso')
 
 # Section 5.1: mechanical system (31) and nominal model (32)
+_MECH = models.mechanical_actual()
 _MECH_NOMINAL = P.nominal_params(models.mechanical_nominal())
-_MECH_PLANT = {'model': 'mechanical', 'mechanical.theta1': 10.0, 'mechanical.theta2': 15.0,
-               'mechanical.theta3': 5.0, 'coulomb': 'sign', 'encoder_counts_per_rev': 0,
+_MECH_PLANT = {'model': 'mechanical', 'mechanical.theta1': _MECH.theta1,
+               'mechanical.theta2': _MECH.theta2, 'mechanical.theta3': _MECH.theta3,
+               'coulomb': _MECH.coulomb.kind, 'encoder_counts_per_rev': 0,
                'rate_hz': 10000.0, 'substeps': 1}  # integration step 1e-4 s
 _SIM_GAINS = {'ftdob.r1': 125.0, 'ftdob.r2': 100.0, 'ftdob.c': 5.0, 'ldob.k': 125.0,
               'eso.w': 125.0}
