@@ -17,8 +17,8 @@ but for the observer's command input in lockstep (below):
   the plant re-sends the state and /clock after ``lockstep_timeout_s``, and the observer
   and controller answer a repeated stamp with the output they already computed (so the
   estimates are re-sent too); the reference re-sends a lost /reference once the clock has
-  stood still for 0.1 s. The observer's command input (``input_source`` command) is
-  reliable. Each loss stalls the run for up to ``lockstep_timeout_s``.
+  stood still for 0.1 s. The observer's command input (``input_source`` command or
+  command_array) is reliable. Each loss stalls the run for up to ``lockstep_timeout_s``.
 - in realtime a lost sample is a late one: after a lost estimate the controller answers the
   next state at once with the freshest estimate it has, as when the observer is late.
 """
