@@ -12,9 +12,6 @@ from __future__ import annotations
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -49,12 +46,10 @@ class Monitor:
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
                                       qos.DIAGNOSTICS)
         if collect:
-            keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL,
-                                  reliability=ReliabilityPolicy.RELIABLE)
             self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_state,
-                                          keep_all)
+                                          qos.SUMMARY)
             self.node.create_subscription(JointTrajectory, topics.REFERENCE, self._on_ref,
-                                          keep_all)
+                                          qos.SUMMARY)
 
     @property
     def plant_samples(self) -> int | None:

@@ -66,3 +66,29 @@ RECENT = best_effort(5)
 # lockstep observer input u (input_source command, command_array): the plant re-sends a
 # state, nobody re-sends a command, so it must come reliably; volatile (no past commands)
 INPUT_LOCKSTEP = reliable_volatile(DATA_DEPTH)
+
+# bringup's summary (without a bag): every sample of the states and the reference
+SUMMARY = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+
+# the recorder's bookkeeping of every node's parameters
+PARAMETER_EVENTS = reliable_volatile(1000)
+
+# messages per topic the recorder may fall behind without a loss (20 s at 1 kHz)
+RECORDER_DEPTH = 20000
+
+
+def recorder_qos(offered) -> QoSProfile:
+    """
+    Return the recorder's QoS for a topic: one that matches every offered publisher QoS.
+
+    Reliable if they all are, transient-local if they all are, KEEP_LAST RECORDER_DEPTH:
+    KEEP_ALL would make reliable publishers wait for a lagging recorder, and in realtime
+    that stalls the plant's timer.
+    """
+    reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    transient = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
+                      else DurabilityPolicy.VOLATILE)

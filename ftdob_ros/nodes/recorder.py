@@ -6,7 +6,7 @@ and PlotJuggler.
 
 Each topic is subscribed once a publisher appears, with QoS compatible with all of its
 publishers (reliable if they all are, transient-local if they all are) and a deep KEEP_LAST
-queue (``compatible_qos``). Messages are written as the raw CDR
+queue (``qos.recorder_qos``). Messages are written as the raw CDR
 bytes that arrived (header stamps intact) with the receive time of the node's clock (sim
 time in lockstep). The publishers' offered QoS and the message definitions go into the
 bag's metadata; the run's configuration (``run_config`` from ftdob bringup, and every node
@@ -25,10 +25,6 @@ import time
 
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.parameter import parameter_value_to_python
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 
 from ftdob_ros import topics
 from ftdob_ros.bag.errors import BagError
@@ -64,25 +60,6 @@ def to_rosbags_qos(profile):
                QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
                t(profile.deadline), t(profile.lifespan), QosLiveliness(int(profile.liveliness)),
                t(profile.liveliness_lease_duration), profile.avoid_ros_namespace_conventions)
-
-
-RECORDER_DEPTH = 20000  # messages per topic the recorder may fall behind without a loss
-
-
-def compatible_qos(offered) -> QoSProfile:
-    """
-    Return a subscription QoS that matches every offered publisher QoS, with a deep queue.
-
-    (KEEP_ALL would make reliable publishers wait for a lagging recorder: in realtime that
-    stalls the plant's timer; a 20000-deep KEEP_LAST queue loses nothing in practice.)
-    """
-    reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
-    transient = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable
-                      else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
-                      else DurabilityPolicy.VOLATILE)
 
 
 class RecorderNode(GraphNode):
@@ -133,7 +110,7 @@ class RecorderNode(GraphNode):
         # bookkeeping goes on while inactive: bringup waits for the recorder to be
         # subscribed before it activates the graph, and every node's parameters count
         self.subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
-                          qos.reliable_volatile(1000), always=True)
+                          qos.PARAMETER_EVENTS, always=True)
         self.timer(0.05, self._discover, clock=clocks.steady_clock(), always=True)
         self.timer(self.params['flush_period_s'],
                    lambda: self._store('flush the bag', self.writer.flush),
@@ -163,7 +140,7 @@ class RecorderNode(GraphNode):
                 continue
             self.subscription(
                 cls, topic, lambda raw, t=name: self._on_message(t, raw),
-                compatible_qos([i.qos_profile for i in infos]), raw=True)
+                qos.recorder_qos([i.qos_profile for i in infos]), raw=True)
             self.pending.remove(topic)
             self.get_logger().info(f'recording {name} ({msgtype}) from {len(infos)} '
                                    f'publisher(s)')
