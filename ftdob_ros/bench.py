@@ -50,6 +50,7 @@ from ftdob_ros.core.profile_spec import parse_profile
 from ftdob_ros.core.references import Sine
 from ftdob_ros.core.scenarios import get_scenario
 from ftdob_ros.core.simulator import run as simulate
+from ftdob_ros.core.timebase import samples_in
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 
@@ -83,7 +84,7 @@ def sim_closed_ldob(duration=4.0, checks=False):
     controller = builders.build_controller(p['controller'])
     reference = builders.build_reference(p['reference'])
     observer.validate = controller.validate = False
-    steps = max(1, int(round(to_ns(duration) / dt_ns)))
+    steps = samples_in(to_ns(duration), dt_ns)
     use_estimate = P.check_types('controller', p['controller'])['use_velocity_estimate']
     return simulate(plant=plant, nominal=nominal, observer=observer, dt_ns=dt_ns, steps=steps,
                     controller=controller, reference=reference, sensor=sensor,

@@ -47,6 +47,13 @@ def test_composed_lockstep_equals_sim(tmp_path, domain_id):
     assert_same_trajectories(run, sim_series('dc_motor', 'ftdob', 0.6))
 
 
+def test_a_duration_between_samples_gives_the_same_samples_as_sim(tmp_path, domain_id):
+    # 50.5 samples of 1 ms: both run the 51 samples before the duration (t = 0 .. 50 ms)
+    _, run = run_graph(tmp_path, domain_id, observer='ldob', duration=0.0505, compose=True)
+    assert run.t_ns.size == 51
+    assert_same_trajectories(run, sim_series('dc_motor', 'ldob', 0.0505))
+
+
 def test_realtime_run_closes_the_loop(tmp_path, domain_id):
     # 500 Hz: a rate two cores sustain with five node processes and the test;
     # how well realtime keeps up is measured by `ftdob bench --graph`, not asserted here

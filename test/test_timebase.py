@@ -3,6 +3,7 @@
 import numpy as np
 
 from ftdob_ros.core.timebase import next_due
+from ftdob_ros.core.timebase import samples_in
 from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import woke_late
 
@@ -19,3 +20,10 @@ def test_seconds_of_an_array_is_seconds_of_each_element():
     ns = np.concatenate([np.arange(0, 10_000_000, 333_333, dtype=np.int64),
                          rng.integers(0, 2**53, 10_000, dtype=np.int64)])
     assert np.array_equal(seconds(ns), np.array([seconds(int(v)) for v in ns]))
+
+
+def test_a_run_has_the_samples_before_its_duration():
+    assert samples_in(10_000_000, 1_000_000) == 10          # t = 0 .. 9 ms
+    assert samples_in(10_400_000, 1_000_000) == 11          # t = 0 .. 10 ms < 10.4 ms
+    assert samples_in(1, 1_000_000) == 1
+    assert samples_in(0, 1_000_000) == 1                    # (at least the first one)

@@ -39,6 +39,8 @@ from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.profile_spec import parse_profile
 from ftdob_ros.core.simulator import run
 from ftdob_ros.core.simulator import SimResult
+from ftdob_ros.core.timebase import samples_in
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.core.timebase import to_ns
 
 COMPARED = ('ftdob', 'ldob', 'eso')
@@ -176,11 +178,11 @@ def simulate_params(node_params: dict, duration_s: float, *, open_loop_input: st
         raise ValueError(f'duration must be > 0, got {duration_s!r}')
     plant, sensor, nominal, dt_ns = builders.build_plant(node_params['plant'])
     observer = builders.build_observer(node_params['observer'])
-    steps = max(1, int(round(to_ns(duration_s) / dt_ns)))
+    steps = samples_in(to_ns(duration_s), dt_ns)
     obs_p = P.check_types('observer', node_params['observer'])
     meta = dict(meta or {})
     meta.update({'observer_type': observer.kind, 'gains': observer.gains(),
-                 'dt_ns': dt_ns, 'steps': steps, 'duration_s': steps * dt_ns / 1e9,
+                 'dt_ns': dt_ns, 'steps': steps, 'duration_s': seconds(steps * dt_ns),
                  'joint_name': obs_p['joint_name']})
     joint_names = P.joints_of('observer', obs_p)
     if len(joint_names) > 1:

@@ -31,6 +31,16 @@ def to_ns(t_s: float) -> int:
     return int(round(t_s * NS_PER_S))
 
 
+def samples_in(duration_ns: int, dt_ns: int) -> int:
+    """
+    Return how many samples a run of ``duration_ns`` has: the sample times k dt < duration.
+
+    The plant of the graph stops once its time reaches the duration; the offline simulator
+    runs as many steps (at least one).
+    """
+    return max(1, -(-int(duration_ns) // int(dt_ns)))
+
+
 def period_ns(rate_hz: float) -> int:
     """
     Return the sample period of ``rate_hz`` in integer nanoseconds.

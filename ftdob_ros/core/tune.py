@@ -33,8 +33,10 @@ import numpy as np
 from ftdob_ros.core import builders
 from ftdob_ros.core import observers as obs
 from ftdob_ros.core import params as P
+from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.metrics import window_last_cycles
 from ftdob_ros.core.simulator import run as simulate
+from ftdob_ros.core.timebase import samples_in
 from ftdob_ros.core.timebase import to_ns
 
 # the parameters searched per observer type: the gains it has (none has no gains)
@@ -139,7 +141,7 @@ def candidates(kind: str, observer_params: dict, sets: int, seed: int) -> tuple:
 
 
 def evaluate(node_params: dict, kind: str, names, gains: np.ndarray, *, duration_s: float,
-             period_s: float, cycles: int = 2) -> tuple:
+             period_s: float, cycles: int = TABLE1_CYCLES) -> tuple:
     """
     Simulate every gain set (rows of ``gains``) in closed loop; return (Me, TV(u)).
 
@@ -169,7 +171,7 @@ def evaluate(node_params: dict, kind: str, names, gains: np.ndarray, *, duration
         controller = builders.build_controller(p['controller'])
         # checked once on the results (non-finite values) instead of at every call
         observer.validate = controller.validate = False
-        steps = max(1, int(round(to_ns(duration_s) / dt_ns)))
+        steps = samples_in(to_ns(duration_s), dt_ns)
         r = simulate(plant=plant, nominal=nominal, observer=observer, dt_ns=dt_ns,
                      steps=steps, controller=controller, reference=reference, sensor=sensor,
                      use_state_estimate=ctrl['use_velocity_estimate'])
@@ -183,7 +185,7 @@ def evaluate(node_params: dict, kind: str, names, gains: np.ndarray, *, duration
 
 
 def tune(node_params: dict, kind: str, *, duration_s: float, period_s: float,
-         cycles: int = 2, sets: int = SETS, seed: int = 0,
+         cycles: int = TABLE1_CYCLES, sets: int = SETS, seed: int = 0,
          chatter_bound: float = CHATTER_BOUND) -> Tuned:
     """
     Search the gains of observer ``kind`` for the closed loop of ``node_params``.
@@ -205,7 +207,7 @@ def tune(node_params: dict, kind: str, *, duration_s: float, period_s: float,
     ratio = tv / tv[0]
     feasible = np.flatnonzero(ratio <= chatter_bound)
     best = int(feasible[np.argmin(me[feasible])])
-    steps = int(round(to_ns(duration_s) / builders.build_plant(node_params['plant'])[3]))
+    steps = samples_in(to_ns(duration_s), builders.build_plant(node_params['plant'])[3])
     return Tuned(kind=kind, names=names, gains=gains, me=me, tv_ratio=ratio, best=best,
                  chatter_bound=chatter_bound, seconds=seconds,
                  member_steps=gains.shape[0] * steps)
