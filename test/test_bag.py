@@ -284,6 +284,28 @@ def test_joint_selection(tmp_path):
         read_run(single, joint_name='motor_joint')
 
 
+def test_the_reader_leaves_out_what_the_nodes_refuse(tmp_path):
+    # a state without names, one with a NaN velocity, one whose arrays do not match its
+    # names, and an infinite estimate: the controller refuses each, and so does the reader
+    path = tmp_path / 'refused'
+    js = T.JOINT_STATES
+    with BagWriter(path) as bag:
+        for topic in (js, T.DISTURBANCE_ESTIMATE):
+            bag.add_topic(topic, T.MSG_TYPES[topic])
+        for k in range(6):
+            bag.write(js, k, state_cdr(k * DT_NS, float(k), 0.5, 0.0))
+            bag.write(T.DISTURBANCE_ESTIMATE, k, accel_cdr(k * DT_NS,
+                                                           math.inf if k == 4 else 1.0))
+        bag.write(js, 10, state_cdr(6 * DT_NS, 6.0, 0.5, 0.0, names=()))
+        bag.write(js, 11, state_cdr(7 * DT_NS, 7.0, math.nan, 0.0))
+        bag.write(js, 12, state_cdr(8 * DT_NS, [8.0, 8.0], [0.5, 0.5], [0.0, 0.0]))
+    series = read_run(path)
+    assert series.t_ns.tolist() == [k * DT_NS for k in range(6)]
+    assert np.isfinite(series.velocity).all()
+    assert series.d_hat[4] == 1.0   # the infinite one is left out: the one before is held
+    assert any('d_hat: 1 of 6 samples' in n for n in series.meta['missing'])
+
+
 def test_without_commands_u_is_the_effort_of_the_next_state(tmp_path):
     run = synthetic(50)
     series = read_run(write_run(tmp_path / 'run', run, skip=(T.JOINT_COMMANDS,)))

@@ -22,6 +22,7 @@ from ftdob_ros.core.series import hold_at
 from ftdob_ros.core.series import RunSeries
 from ftdob_ros.core.timebase import header_ns
 from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.messages import finite
 from ftdob_ros.messages import read_joints
 from ftdob_ros.messages import read_reference
 
@@ -84,7 +85,8 @@ def build_series(path, loaded, joint_name: str | None, namespace: str = '') -> R
                           explicit=joint_name is not None)
     t_ns, rows = _by_stamp(states, picker.state)
     if t_ns.size == 0:
-        raise BagError(f'{path}: no {name} message has a position for the joint')
+        raise BagError(f'{path}: no {name} message has a finite position and velocity for '
+                       'the joint')
     first_names = tuple(states[0].name)
     wanted = picker.wanted
     meta['joint_name'] = first_names[0] if first_names and wanted not in first_names \
@@ -92,10 +94,6 @@ def build_series(path, loaded, joint_name: str | None, namespace: str = '') -> R
     meta['duplicate_states'] = len(states) - int(t_ns.size)
     rows = np.array(rows, dtype=float)
     position, velocity, effort = rows[:, 0], rows[:, 1], rows[:, 2]
-    n = int(t_ns.size)
-    if np.isnan(velocity).any():
-        notes.append(f'{name}: {int(np.isnan(velocity).sum())} of {n} samples have no '
-                     'velocity')
     joint = meta['joint_name']
     several = len(first_names) > 1
     bag = _Topics(namespace, messages)
@@ -177,36 +175,38 @@ def _config_joint_name(meta: dict) -> str | None:
 
 class _JointPicker:
     """
-    The joint's index in each /joint_states message (by its name array).
+    The joint of each /joint_states message, read as the nodes read it.
 
     The wanted joint by name; without an explicit name, a message with a single joint
-    gives that joint.
+    gives that joint. A state the nodes refuse (no names, arrays not one entry per name,
+    not finite: ``messages.read_joints``) is left out, as they leave it out.
     """
 
     def __init__(self, path, topic: str, wanted: str, *, explicit: bool):
         self.path, self.topic, self.wanted, self.explicit = path, topic, wanted, explicit
-        self._index: dict[tuple, int] = {}
 
-    def index(self, msg) -> int:
-        names = tuple(msg.name)
-        if names not in self._index:
-            if self.wanted in names:
-                self._index[names] = names.index(self.wanted)
-            elif not self.explicit and (len(names) == 1 or not names and len(msg.position) == 1):
-                self._index[names] = 0
-            else:
-                raise BagError(f'{self.path}: {self.topic} has no joint {self.wanted!r} '
-                               f'(joints: {", ".join(names) or "unnamed"}); give joint_name')
-        return self._index[names]
+    def joint(self, msg) -> str | None:
+        """Return the joint to read in ``msg`` (None for a message without names)."""
+        names = list(msg.name)
+        if self.wanted in names:
+            return self.wanted
+        if not names:
+            return None
+        if not self.explicit and len(names) == 1:
+            return names[0]
+        raise BagError(f'{self.path}: {self.topic} has no joint {self.wanted!r} '
+                       f'(joints: {", ".join(names)}); give joint_name')
 
     def state(self, msg):
-        """Return (position, velocity, effort) of the joint (NaN where absent), or None."""
-        i = self.index(msg)
-        if i >= len(msg.position):
+        """Return (position, velocity, effort) of the joint (effort NaN if absent), or None."""
+        joint = self.joint(msg)
+        if joint is None:
             return None
-        vel = float(msg.velocity[i]) if i < len(msg.velocity) else float('nan')
-        eff = float(msg.effort[i]) if i < len(msg.effort) else float('nan')
-        return float(msg.position[i]), vel, eff
+        values, _kind, _why = read_joints(msg, (joint,))
+        if values is None:
+            return None
+        effort = _joint_effort(joint)(msg)
+        return values[0][0], values[1][0], float('nan') if effort is None else effort
 
 
 def _by_stamp(msgs, value, *, first=False):
@@ -225,7 +225,9 @@ def _by_stamp(msgs, value, *, first=False):
 
 
 def _accel_z(msg):
-    return float(msg.accel.angular.z)
+    """Return accel.angular.z (d, d_hat), None where it is not finite (the nodes refuse it)."""
+    value = float(msg.accel.angular.z)
+    return value if finite(value) else None
 
 
 def _joint_effort(joint):
@@ -300,12 +302,7 @@ def _input(bag, t_ns, effort, joint_name, notes):
     The command answering each sample (stamped with its stamp); without commands the input
     the plant applied (JointState.effort of the next sample).
     """
-    def command(msg):
-        if not len(msg.effort):
-            return None
-        names = tuple(msg.name)
-        i = names.index(joint_name) if joint_name in names else 0
-        return float(msg.effort[i]) if i < len(msg.effort) else None
+    command = _joint_effort(joint_name)   # (as the plant reads a command)
 
     if bag.messages.get(topics.JOINT_COMMANDS):
         # the command computed for the state (a lockstep re-send repeats it; the zero a
