@@ -15,6 +15,7 @@ from ftdob_ros.core.metrics import EST_START_S
 from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.observers import OBSERVER_TYPES
 from ftdob_ros.core.scenarios import SCENARIOS
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.graph.bench_graph import SECTIONS as BENCH_GRAPH_SECTIONS
 
 
@@ -79,7 +80,7 @@ def cmd_sim(args) -> int:
     print(tables.render(rows, args.format,
                         title=f'{result.meta.get("scenario") or result.meta.get("params_file")}: '
                               f'{result.meta["steps"]} samples of '
-                              f'{result.meta["dt_ns"] / 1e9:g} s'))
+                              f'{seconds(result.meta["dt_ns"]):g} s'))
     for note in notes:
         if not note.startswith('no reference'):
             print(f'note: {note}')

@@ -21,7 +21,7 @@ from ftdob_ros.core.references import at_stamps
 from ftdob_ros.core.series import hold_at
 from ftdob_ros.core.series import RunSeries
 from ftdob_ros.core.timebase import header_ns
-from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.messages import finite
 from ftdob_ros.messages import read_joints
 from ftdob_ros.messages import read_reference
@@ -370,7 +370,7 @@ def _period(custom, config_period, t_ns, x1d, notes):
                      'not a period [s]; ignored')
     if x1d is None:
         return None
-    period = estimate_period((t_ns - t_ns[0]) / NS_PER_S, x1d)
+    period = estimate_period(seconds(t_ns - t_ns[0]), x1d)
     if period is not None:
         notes.append(f'reference period not in the bag metadata: {period:.6g} s estimated '
                      'from the recorded reference')
@@ -389,5 +389,5 @@ def _observer_change_notes(meta: dict, t_ns, notes: list) -> None:
             continue
         if kind != current:
             notes.append(f'observer_type changed to {kind} at t = '
-                         f'{(when - int(t_ns[0])) / NS_PER_S:.6g} s: the metrics mix observers')
+                         f'{seconds(when - int(t_ns[0])):.6g} s: the metrics mix observers')
             current = kind

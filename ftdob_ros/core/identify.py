@@ -67,7 +67,7 @@ from ftdob_ros.core.models import Coulomb
 from ftdob_ros.core.models import dc_motor_nominal
 from ftdob_ros.core.models import FrictionModel
 from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
-from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.core.timebase import seconds
 
 THETA_NAMES = ('theta1', 'theta2', 'theta3')
 BIAS_NAME = 'bias'
@@ -310,7 +310,7 @@ def svf(t_ns, signals, first_order_hold, bandwidth: float, *,
     cache = {}
     for k, step in enumerate(h_ns.tolist()):
         if step not in cache:
-            cache[step] = svf_step(bandwidth, step / NS_PER_S)
+            cache[step] = svf_step(bandwidth, seconds(step))
         phi, g0, g1 = cache[step]
         w = phi @ w + np.outer(g0, x[k]) + np.outer(g1, foh * (x[k + 1] - x[k]))
         states[k + 1] = w
@@ -352,7 +352,7 @@ def centred_velocity(t_ns, velocity, window_s: float = VELOCITY_WINDOW_S) -> np.
     n = v.size
     if n < 2:
         return v.copy()
-    m = max(1, int(round(0.5 * window_s * NS_PER_S / float(np.median(np.diff(t_ns))))))
+    m = max(1, int(round(0.5 * window_s / seconds(float(np.median(np.diff(t_ns)))))))
     known = np.isfinite(v)
     total = np.concatenate([[0.0], np.cumsum(np.where(known, v, 0.0))])
     count = np.concatenate([[0], np.cumsum(known)])
@@ -404,7 +404,7 @@ def _stretches(t_ns, position, velocity, effort, still):
     rest_start = np.zeros(n, dtype=bool)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(np.int8), [0]])))
     for a, b in zip(edges[::2], edges[1::2] - 1):   # runs of still samples a..b
-        if (t_ns[b] - t_ns[a]) / NS_PER_S >= STANDSTILL_BREAK_S:
+        if seconds(t_ns[b] - t_ns[a]) >= STANDSTILL_BREAK_S:
             step_ok[a:b] = False
             rest_start[b] = True
     start = None
@@ -437,7 +437,7 @@ def _regression(t_ns, position, s_f, effort, bias, bandwidth, at_rest):
         hold.append(False)
     f = svf(t_ns, np.column_stack(columns), hold, bandwidth, from_zero=at_rest)
     keep = np.full(t_ns.size, True) if at_rest else \
-        (t_ns - t_ns[0]) / NS_PER_S >= SETTLE_TAUS / bandwidth
+        seconds(t_ns - t_ns[0]) >= SETTLE_TAUS / bandwidth
     y = f[keep, 2, 0]                                       # s^2 F[x1]
     phi = [f[keep, 0, 1], -f[keep, 1, 0], -f[keep, 0, 2]]   # F[u], -s F[x1], -F[S_f]  (36)
     if bias:
@@ -451,7 +451,7 @@ def _blocks(t_ns) -> np.ndarray:
 
     A last window shorter than half a block joins the one before it.
     """
-    elapsed = (t_ns - t_ns[0]) / NS_PER_S
+    elapsed = seconds(t_ns - t_ns[0])
     labels = np.floor(elapsed / BLOCK_S).astype(int)
     last = int(labels[-1])
     if last > 0 and elapsed[-1] - last * BLOCK_S < 0.5 * BLOCK_S:
@@ -570,7 +570,7 @@ def _rows(records, checked, s_f, still, bias, bandwidth, notes):
                                          bandwidth, at_rest)
             if y.size == 0:
                 short += 1
-                short_s += (t_ns[stop - 1] - t_ns[start]) / NS_PER_S
+                short_s += seconds(t_ns[stop - 1] - t_ns[start])
                 continue
             times.append(t_rows)
             ys.append(y)

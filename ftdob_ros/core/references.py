@@ -16,7 +16,7 @@ import numpy as np
 from ftdob_ros.core import _num
 from ftdob_ros.core import validation
 from ftdob_ros.core.series import hold_at
-from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.core.timebase import seconds
 
 TWO_PI = 2.0 * math.pi
 
@@ -263,7 +263,7 @@ def at_stamps(t_ns, stamps_ns, points):
     t_ns = np.asarray(t_ns, dtype=np.int64)
     stamps = np.asarray(stamps_ns, dtype=np.int64)
     r, idx, exact = hold_at(t_ns, stamps, points)
-    return advance(r.T, (t_ns - stamps[idx]) / NS_PER_S)[0], exact
+    return advance(r.T, seconds(t_ns - stamps[idx]))[0], exact
 
 
 # every reference by its type name (the reference node's reference_type)

@@ -11,7 +11,7 @@ from dataclasses import field
 
 import numpy as np
 
-from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.core.timebase import seconds
 
 
 @dataclass
@@ -58,7 +58,7 @@ class RunSeries:
     @property
     def t(self) -> np.ndarray:
         """Time since the first sample [s]."""
-        return (self.t_ns - self.t_ns[0]) / NS_PER_S
+        return seconds(self.t_ns - self.t_ns[0])
 
     @property
     def e(self):

@@ -18,12 +18,13 @@ import numpy as np
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_messages
 from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.core.timebase import seconds
+from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 from ftdob_ros.graph.graph_params import apply_overrides
 from ftdob_ros.graph.processes import NodeGraph
 
-S = 1_000_000_000
 # the streams that must go on while each victim is down
 SURVIVORS = {'observer': (topics.JOINT_STATES, topics.JOINT_COMMANDS, topics.REFERENCE),
              'controller': (topics.JOINT_STATES, topics.REFERENCE)}
@@ -114,7 +115,7 @@ def longest_gaps(msgs: dict, killed: list, down_s: float) -> dict:
     """
     out = {victim: {} for victim in SURVIVORS}
     for victim, names in SURVIVORS.items():
-        windows = [(t, t + int(down_s * S)) for v, t in killed if v == victim]
+        windows = [(t, t + to_ns(down_s)) for v, t in killed if v == victim]
         for topic in names:
             stamps = np.array(sorted({header_ns(m) for m in msgs.get(topic, [])}),
                               dtype=np.int64)
@@ -126,6 +127,6 @@ def longest_gaps(msgs: dict, killed: list, down_s: float) -> dict:
                 seg = stamps[lo:hi]
                 if seg.size > 1:
                     longest = max(longest, int(np.diff(seg).max()))
-            out[victim][topic] = longest / S
+            out[victim][topic] = seconds(longest)
     out['longest_gap_s'] = max(g for v in SURVIVORS for g in out[v].values())
     return out

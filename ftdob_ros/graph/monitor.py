@@ -19,7 +19,7 @@ from ftdob_ros import topics
 from ftdob_ros.core.params import DEFAULT_JOINT
 from ftdob_ros.core.references import at_stamps
 from ftdob_ros.core.timebase import header_ns
-from ftdob_ros.core.timebase import NS_PER_S
+from ftdob_ros.core.timebase import seconds
 from ftdob_ros.messages import read_joints
 from ftdob_ros.messages import read_reference
 from ftdob_ros.nodes import qos
@@ -115,4 +115,4 @@ class Monitor:
             points = [tuple(v[j] for v in self.refs[s]) for s in ref_stamps]
             x1d, _exact = at_stamps(stamps, ref_stamps, points)
             errors[joint] = np.array([self.states[int(s)][j] for s in stamps]) - x1d
-        return (stamps - stamps[0]) / NS_PER_S, errors
+        return seconds(stamps - stamps[0]), errors

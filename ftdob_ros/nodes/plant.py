@@ -111,7 +111,7 @@ class PlantNode(GraphNode):
         else:
             # an inactive spell is not integrated: the motor goes on from where it stood
             self._last_tick = None if not self.started else self._activated_ns
-            self.diag.set_phase(f'realtime at {1e9 / self.dt_ns:g} Hz')
+            self.diag.set_phase(f'realtime at {1.0 / seconds(self.dt_ns):g} Hz')
 
     # --- configuration ------------------------------------------------------------------
     def _build(self):

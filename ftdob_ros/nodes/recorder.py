@@ -31,6 +31,7 @@ from ftdob_ros.bag.errors import BagError
 from ftdob_ros.bag.writer import BagWriter
 from ftdob_ros.core import builders
 from ftdob_ros.core import params as P
+from ftdob_ros.core.timebase import ns_to_stamp
 from ftdob_ros.nodes import clocks
 from ftdob_ros.nodes import qos
 from ftdob_ros.nodes.diagnostics import ERROR
@@ -54,7 +55,7 @@ def to_rosbags_qos(profile):
 
     def t(d):
         ns = d.nanoseconds
-        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+        return QosTime(*ns_to_stamp(ns))
 
     return Qos(QosHistory(int(profile.history)), profile.depth,
                QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),

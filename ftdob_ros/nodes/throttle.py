@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.nodes import clocks
 
 
@@ -10,7 +11,7 @@ class Throttle:
 
     def __init__(self, node, period_s: float = 2.0):
         self.node = node
-        self.period_ns = int(period_s * 1e9)
+        self.period_ns = to_ns(period_s)
         self._last = {}
         self.suppressed = {}
 
