@@ -102,6 +102,22 @@ def test_package_xml_parses_without_warnings():
     package.validate()
 
 
+def test_one_version_and_one_node_list():
+    from catkin_pkg.package import parse_package
+
+    import ftdob_ros
+    from ftdob_ros.graph.runners import NODE_CLASSES
+
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    versions = [kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
+                for kw in node.keywords if kw.arg == 'version']
+    assert versions == [parse_package(str(ROOT / 'package.xml')).version]
+    assert ftdob_ros.__version__ == versions[0]
+    # setup.py cannot import the package it installs: its list is checked here
+    assert set(setup_executables()) == set(topics.EXECUTABLES) == set(topics.NODES) == \
+        set(NODE_CLASSES)
+
+
 # the rosdep key of each third-party module the package imports (ROS packages are their own
 # key); ruamel, lz4 and zstd (backports, or compression from Python 3.14) are rosbags' own
 # dependencies, which pip installs with it
