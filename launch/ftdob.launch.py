@@ -85,6 +85,7 @@ def node_overrides(params_file, *, observer_type: str = '', lockstep: str = '',
         The file or an argument is invalid (the message names it); nothing is started.
 
     """
+    from ftdob_ros.core import params as P
     from ftdob_ros.graph import config
     from ftdob_ros.graph import graph_params
 
@@ -99,7 +100,7 @@ def node_overrides(params_file, *, observer_type: str = '', lockstep: str = '',
             node_params, observer=observer_type or None, lockstep=lock, duration=duration)
     except (config.ConfigError, graph_params.BringupError) as err:
         raise LaunchArgumentError(str(err)) from err
-    effective_lockstep = bool(node_params['plant'].get('lockstep', False))
+    effective_lockstep = bool(P.value('plant', node_params['plant'], 'lockstep'))
     out = {name: {} for name in node_names(bool(record))}
     if observer_type:
         out['observer']['observer_type'] = observer_type

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from ftdob_ros import docs
+from ftdob_ros.core import params as P
 from ftdob_ros.graph import config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,3 +89,10 @@ def test_an_overlay_sets_what_it_names_over_the_main_file(tmp_path):
     overlay.write_text('/**/observer:\n  ros__parameters:\n    nominal: {theta1: 2.5}\n')
     with pytest.raises(config.ConfigError, match='no parameters for node'):
         config.load_params_files([overlay])   # an overlay alone is not a graph
+
+
+def test_a_parameter_a_params_dict_omits_is_its_spec_default():
+    assert P.value('plant', {}, 'lockstep') is P.defaults('plant')['lockstep']
+    assert P.value('plant', {'lockstep': True}, 'lockstep') is True
+    with pytest.raises(KeyError):
+        P.value('plant', {}, 'no_such_parameter')

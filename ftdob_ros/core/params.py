@@ -222,6 +222,11 @@ def defaults(node: str) -> dict:
     return {s.name: s.default for s in SPECS[node]}
 
 
+def value(node: str, params: dict, name: str):
+    """Return parameter ``name`` of a node's (possibly partial) params: its value or default."""
+    return params[name] if name in params else spec_map(node)[name].default
+
+
 def spec_map(node: str) -> dict:
     """Return {name: ParamSpec} of a node's parameters."""
     return {s.name: s for s in SPECS[node]}

@@ -17,6 +17,7 @@ import tempfile
 from rclpy.exceptions import InvalidNamespaceException
 from rclpy.validate_namespace import validate_namespace
 
+from ftdob_ros.core import params as P
 from ftdob_ros.graph import config
 from ftdob_ros.graph import launcher
 from ftdob_ros.graph.graph_params import apply_overrides
@@ -79,8 +80,8 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
     if duration is not None:
         node_params = apply_overrides(node_params, duration=duration)
     namespace = checked_namespace(namespace)
-    lockstep = bool(node_params['plant'].get('lockstep', False))
-    d = node_params['plant'].get('duration_s', 0.0)
+    lockstep = bool(P.value('plant', node_params['plant'], 'lockstep'))
+    d = P.value('plant', node_params['plant'], 'duration_s')
     if not d and timeout_s is None:
         say('no duration: running until Ctrl-C')
     domain = domain_id if domain_id is not None else launcher.private_domain_id()
@@ -95,7 +96,8 @@ def bringup(node_params: dict, *, duration=None, record=None, storage='mcap', co
             Path(record).parent.mkdir(parents=True, exist_ok=True)
         params_path = _write_params(node_params, tmp)
         say(f'bringup: {"lockstep" if lockstep else "realtime"}, observer '
-            f'{node_params["observer"].get("observer_type", "ftdob")}, ROS_DOMAIN_ID={domain}'
+            f'{P.value("observer", node_params["observer"], "observer_type")}, '
+            f'ROS_DOMAIN_ID={domain}'
             f'{f", namespace {namespace}" if namespace else ""}'
             f'{", composed" if compose else ""}{f", recording to {record}" if record else ""}')
         run = Run(node_params, params_path, domain, namespace=namespace,

@@ -117,7 +117,7 @@ def graph_params(node_params: dict, *, record=None, storage: str = 'mcap',
         if managed:
             rec['autostart'] = False
         rec.update({'output': str(Path(record).absolute()), 'storage': storage,
-                    'lockstep': bool(out['plant'].get('lockstep', False)),
+                    'lockstep': bool(P.value('plant', out['plant'], 'lockstep')),
                     'run_config': json.dumps(run_config(out, params_file=params_file,
                                                         scenario=scenario))})
         out['recorder'] = rec
@@ -127,5 +127,5 @@ def graph_params(node_params: dict, *, record=None, storage: str = 'mcap',
 def run_config(node_params: dict, *, params_file=None, scenario=None) -> dict:
     """Return the configuration the recorder stores in the bag."""
     return {'scenario': scenario, 'params_file': str(params_file) if params_file else None,
-            'lockstep': bool(node_params['plant'].get('lockstep', False)),
+            'lockstep': bool(P.value('plant', node_params['plant'], 'lockstep')),
             'parameters': node_params}

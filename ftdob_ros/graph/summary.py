@@ -5,6 +5,7 @@ from __future__ import annotations
 from ftdob_ros.bag.reader import read_runs
 from ftdob_ros.core import builders
 from ftdob_ros.core import metrics as M
+from ftdob_ros.core import params as P
 
 
 def _tracks(node_params, monitor, bag, lines):
@@ -38,7 +39,7 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
     if stats:
         samples = stats.get('samples', samples)
     lines.append(f'samples: {samples}   wall time: {wall_s:.2f} s')
-    lockstep = bool(node_params['plant'].get('lockstep', False))
+    lockstep = bool(P.value('plant', node_params['plant'], 'lockstep'))
     if lockstep and stats and stats.get('steps_per_s'):
         lines.append(f'rate achieved: {stats["steps_per_s"]:.0f} steps/s (lockstep)')
     elif lockstep and samples:  # stopped before completion: the plant did not time it
@@ -46,7 +47,7 @@ def summary_lines(node_params, wall_s, monitor=None, bag=None, stats=None):
                      f'start-up (lockstep, stopped early)')
     elif samples:
         lines.append(f'rate achieved: {samples / wall_s:.0f} samples/s of wall time '
-                     f'(plant at {node_params["plant"].get("rate_hz", 1000.0):g} Hz)')
+                     f'(plant at {P.value("plant", node_params["plant"], "rate_hz"):g} Hz)')
     if stats and stats.get('late_fraction') is not None:
         lat = ''
         if stats.get('latency_p50_ms') is not None:
