@@ -381,8 +381,8 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
     assert cli.main(['identify', '--coverage', '2', '--json', str(js)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith('ftdob identify --coverage 2: ') and 'seeds 1..2' in lines[0]
-    assert lines[1].split() == ['parameter', 'true', 'largest', 'error', '95', '%',
-                                'intervals', 'holding', 'it']
+    assert lines[1].split() == ['parameter', 'true', 'mean', 'error', 'largest', 'error',
+                                'mean', 'half-width', '95', '%', 'intervals', 'holding', 'it']
     got = json.loads(js.read_text())
     truth = _truth(core.excitation_params())
     assert list(got) == list(core.THETA_NAMES)
@@ -390,9 +390,13 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
         fig = got[name]
         assert fig['true'] == truth[name] and fig['runs'] == 2
         assert 0.0 <= fig['max_relative_error'] < TOLERANCE
+        assert abs(fig['mean_relative_error']) <= fig['max_relative_error']
+        assert 0.0 < fig['mean_half_width'] < TOLERANCE
         assert 0 <= fig['covered'] <= 2
         assert row.split() == [name, f'{truth[name]:.6g}',
+                               f'{100 * fig["mean_relative_error"]:+.3g}', '%',
                                f'{100 * fig["max_relative_error"]:.3g}', '%',
+                               f'{100 * fig["mean_half_width"]:.3g}', '%',
                                str(fig['covered']), 'of', '2']
     # it simulates its own runs
     assert cli.main(['identify', '--coverage', '2', str(js)]) == 2

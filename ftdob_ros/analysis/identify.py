@@ -168,9 +168,11 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
     Returns
     -------
     dict
-        {theta name: {'true', 'max_relative_error', 'covered', 'runs'}}: the plant's
-        theta (``core.true_theta``), the largest |estimate / true - 1|, and how many of
-        the intervals held the true value.
+        {theta name: {'true', 'mean_relative_error', 'max_relative_error',
+        'mean_half_width', 'covered', 'runs'}}: the plant's theta (``core.true_theta``),
+        the mean of estimate / true - 1 (the bias of the method on this motor), the
+        largest |estimate / true - 1|, the mean half-width of the intervals relative to
+        the truth, and how many of the intervals held the true value.
 
     Raises
     ------
@@ -185,8 +187,8 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
         raise ValueError(f'runs must be an integer >= 1, got {runs!r}')
     params = core.excitation_params()
     truth = core.true_theta(P.check_types('plant', params['plant']))
-    out = {n: {'true': truth[n], 'max_relative_error': 0.0, 'covered': 0, 'runs': runs}
-           for n in core.THETA_NAMES}
+    out = {n: {'true': truth[n], 'mean_relative_error': 0.0, 'max_relative_error': 0.0,
+               'mean_half_width': 0.0, 'covered': 0, 'runs': runs} for n in core.THETA_NAMES}
     for seed in range(1, runs + 1):
         params['plant']['load_torque'] = core.excitation_load(seed)
         result = simulate_params(params, core.EXCITATION_DURATION_S)
@@ -198,8 +200,10 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
         r = identify_joint(group, bias=bias, coulomb=coulomb, bandwidth=bandwidth)
         for n, fig in out.items():
             lo, hi = r.interval(n)
-            fig['max_relative_error'] = max(fig['max_relative_error'],
-                                            abs(r[n] / truth[n] - 1.0))
+            error = r[n] / truth[n] - 1.0
+            fig['mean_relative_error'] += error / runs
+            fig['max_relative_error'] = max(fig['max_relative_error'], abs(error))
+            fig['mean_half_width'] += 0.5 * (hi - lo) / truth[n] / runs
             fig['covered'] += int(lo <= truth[n] <= hi)
     return out
 
@@ -209,10 +213,13 @@ def coverage_report(figures: dict) -> str:
     runs = next(iter(figures.values()))['runs']
     lines = [f'{PROG} --coverage {runs}: the excitation run of {RECIPE_FILE}, simulated with '
              f'load-noise seeds 1..{runs}, identified each']
-    rows = [('parameter', 'true', 'largest error', '95 % intervals holding it')]
-    rows += [(n, f'{f["true"]:.6g}', f'{100.0 * f["max_relative_error"]:.3g} %',
-              f'{f["covered"]} of {f["runs"]}') for n, f in figures.items()]
-    return '\n'.join(lines + _table(rows, left=(0, 3)))
+    rows = [('parameter', 'true', 'mean error', 'largest error', 'mean half-width',
+             '95 % intervals holding it')]
+    rows += [(n, f'{f["true"]:.6g}', f'{100.0 * f["mean_relative_error"]:+.3g} %',
+              f'{100.0 * f["max_relative_error"]:.3g} %',
+              f'{100.0 * f["mean_half_width"]:.3g} %', f'{f["covered"]} of {f["runs"]}')
+             for n, f in figures.items()]
+    return '\n'.join(lines + _table(rows, left=(0, 5)))
 
 
 def _table(rows: list, *, left: tuple) -> list:

@@ -38,9 +38,11 @@ s^2 (Phi' Phi)^-1 would be too narrow. The covariance is the cluster sandwich es
 over consecutive blocks of ``BLOCK_S`` seconds, with Student's t quantiles on G - 1
 degrees of freedom for G blocks (Bester, Conley & Hansen 2011): consistent under any
 correlation shorter than a block, and honest about having only G independent pieces. The
-interval is the statistical error; a model error (the encoder's quantisation of the speed
-in S_f, a friction law other than S_f) biases the estimate beyond it. On the dc_motor
-simulation that bias is about 0.01 % of theta1, as large as the interval of a 20 s run.
+interval is the statistical error only; a model error (the encoder's quantisation of the
+speed in S_f, a friction law other than S_f) biases the estimate beyond it. On the
+simulated excitation run that bias is about -0.1 % of theta1, two thirds of its interval's
+half-width, so the theta1 interval misses the truth in about a third of the runs
+(``ftdob identify --coverage 20`` measures the bias, the half-widths and the coverage).
 
 References
 ----------
