@@ -158,16 +158,11 @@ class ControllerNode(GraphNode):
         return None
 
     def _on_state(self, msg: JointState):
-        self.diag.count_in(topics.JOINT_STATES)
-        values, kind, why = read_joints(msg, self.joints)
-        if values is None:
-            return self.reject(topics.JOINT_STATES, kind, why)
+        state = self.read_state(msg, self.guard)
+        if state is None:
+            return None
+        stamp, values, verdict, why, _now = state
         y = (self.pack(values[0]), self.pack(values[1]))
-        stamp = header_ns(msg)
-        now = None if self.lockstep else self.get_clock().now().nanoseconds
-        verdict, why = self.guard.check(stamp, now_ns=now)
-        if verdict in StreamGuard.REJECT:
-            return self.reject(topics.JOINT_STATES, verdict, why)
         if verdict == 'reset':
             self.throttle.warn('reset', f'{why}: dropping buffered inputs')
             self._forget()

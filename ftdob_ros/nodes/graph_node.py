@@ -15,11 +15,15 @@ from rclpy.lifecycle import LifecycleNode
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
+from ftdob_ros import topics
 from ftdob_ros.core import params as P
+from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.messages import read_joints
 from ftdob_ros.nodes.diagnostics import Diagnostics
 from ftdob_ros.nodes.diagnostics import ERROR
 from ftdob_ros.nodes.inputs import PublisherWatch
 from ftdob_ros.nodes.inputs import Rejections
+from ftdob_ros.nodes.inputs import StreamGuard
 from ftdob_ros.nodes.parameters import ParameterSet
 from ftdob_ros.nodes.spin import spin_node
 from ftdob_ros.nodes.throttle import Throttle
@@ -269,6 +273,26 @@ class GraphNode(LifecycleNode):
 
     def _on_params(self, names):
         """React to an accepted parameter change (names of the changed parameters)."""
+
+    def read_state(self, msg, guard, fields=('position', 'velocity')):
+        """
+        Read a joint_states message as the observer and the controller take it.
+
+        The ``fields`` of the node's joints (``messages.read_joints``) and the verdict of
+        ``guard`` (a StreamGuard) on its stamp, judged in realtime against the receive time
+        too. Returns (stamp [ns], values, verdict, reason, receive time [ns] or None in
+        lockstep), or None for a message refused (counted and warned).
+        """
+        self.diag.count_in(topics.JOINT_STATES)
+        values, kind, why = read_joints(msg, self.joints, fields)
+        if values is None:
+            return self.reject(topics.JOINT_STATES, kind, why)
+        stamp = header_ns(msg)
+        now = None if self.lockstep else self.get_clock().now().nanoseconds
+        verdict, why = guard.check(stamp, now_ns=now)
+        if verdict in StreamGuard.REJECT:
+            return self.reject(topics.JOINT_STATES, verdict, why)
+        return stamp, values, verdict, why, now
 
     def reject(self, topic: str, kind: str, reason: str):
         """Count and warn about (throttled) a message that is not used."""

@@ -186,18 +186,13 @@ class ObserverNode(GraphNode):
         return None
 
     def _on_state(self, msg: JointState):
-        self.diag.count_in(topics.JOINT_STATES)
         fields = ('position', 'velocity', 'effort') if self.source == 'state_effort' \
             else ('position', 'velocity')
-        values, kind, why = read_joints(msg, self.joints, fields)
-        if values is None:
-            return self.reject(topics.JOINT_STATES, kind, why)
+        state = self.read_state(msg, self.guard, fields)
+        if state is None:
+            return None
+        stamp, values, verdict, why, now = state
         y = (self.pack(values[0]), self.pack(values[1]))
-        stamp = header_ns(msg)
-        now = None if self.lockstep else self.get_clock().now().nanoseconds
-        verdict, why = self.guard.check(stamp, now_ns=now)
-        if verdict in StreamGuard.REJECT:
-            return self.reject(topics.JOINT_STATES, verdict, why)
         if verdict == 'duplicate':
             if self._last_out is not None and self._last is not None and \
                     self._last[0] == stamp:
