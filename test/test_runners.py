@@ -11,8 +11,8 @@ from rclpy.logging import LoggingSeverity
 from ftdob_ros.graph import launcher
 from ftdob_ros.graph.bringup import bringup
 from ftdob_ros.graph.runners import logger_levels
-from ftdob_ros.graph.runners import Run
-from ftdob_ros.graph.runners import Session
+from ftdob_ros.graph.session import Run
+from ftdob_ros.graph.session import Session
 from ftdob_ros.nodes.controller import ControllerNode
 from graph_helpers import endless_params
 

@@ -24,9 +24,9 @@ from ftdob_ros.graph.graph_params import apply_overrides
 from ftdob_ros.graph.graph_params import BringupError
 from ftdob_ros.graph.graph_params import graph_joints
 from ftdob_ros.graph.graph_params import graph_params
-from ftdob_ros.graph.runners import Run
 from ftdob_ros.graph.runners import run_composed
 from ftdob_ros.graph.runners import run_processes
+from ftdob_ros.graph.session import Run
 from ftdob_ros.graph.summary import summary_lines
 
 
