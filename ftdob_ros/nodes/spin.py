@@ -10,6 +10,7 @@ from __future__ import annotations
 import signal
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
@@ -93,6 +94,11 @@ def spin_node(node_class, args=None) -> int:
         node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGINT while the node starts (its autostart transitions): the context went down
+        # under a lifecycle publish; that is a stop like any other
+        if rclpy.ok():
+            raise
     except (ValueError, ParameterException) + tuple(node_class.startup_errors) \
             as err:
         print(f'[ERROR] [{node_class.kind}]: invalid configuration: {err}',
