@@ -14,7 +14,8 @@
   a bare Python loop, alone, does not wake within half a period of its due time; and the
   round trip of one byte between two bare processes over pipes (each hop of the graph wakes
   a waiting process, as each half of this round trip does);
-- joints: CPU of one joint and of six joints in one graph at 1000 Hz;
+- joints: CPU of one joint and of six joints in one graph at 1000 Hz, both with the
+  timing settings of the one (estimate timing, reference rate);
 - faults: the longest gap in the surviving nodes' streams when the observer, then the
   controller, is SIGKILLed 5 times each at 1000 Hz (graph.faults), with config/fastdds.xml
   and with Fast DDS's defaults; beside the busy processes of ``--load N`` if given;
@@ -33,6 +34,7 @@ import subprocess
 import sys
 import time
 
+from ftdob_ros.core import params as P
 from ftdob_ros.core.metrics import percentile
 from ftdob_ros.core.metrics import TABLE1_CYCLES
 from ftdob_ros.core.timebase import next_due
@@ -256,13 +258,18 @@ def run(args, say=print) -> dict:
                                             cpu=cpu_medians(results))
             out['runs'][f'realtime_{hz}'] = stats
     if 'joints' in only:
-        # one motor (the scenario) and six (six_motors) at 1 kHz: what the five extra
-        # joints cost a node that computes them in one call
+        # one motor (the scenario) and six (six_motors) at 1 kHz, six with the one's timing
+        # settings (estimate timing, reference rate): what the five extra joints cost a
+        # node that computes them in one call, and nothing else
         out['joints'] = {}
-        for joints, node_params in (('1', base),
-                                    ('6', config.scenario_node_params('six_motors'))):
+        timing = [f'controller.estimate_timing='
+                  f'{P.value("controller", base["controller"], "estimate_timing")}',
+                  f'reference.rate_hz={P.value("reference", base["reference"], "rate_hz")}']
+        for joints, node_params, sets in (('1', base, ()),
+                                          ('6', config.scenario_node_params('six_motors'),
+                                           timing)):
             say(f'realtime at 1000 Hz, {joints} joint(s), {repeats} x {duration:g} s ...')
-            results = [realtime(1000, duration, node_params=node_params)
+            results = [realtime(1000, duration, node_params=node_params, sets=sets)
                        for _ in range(repeats)]
             out['joints'][joints] = dict(_medians([r['stats'] for r in results], STAT_KEYS),
                                          cpu=cpu_medians(results))
