@@ -19,8 +19,11 @@ from ftdob_ros import topics
 from ftdob_ros.analysis import identify as analysis
 from ftdob_ros.bag.typestore import jazzy_typestore
 from ftdob_ros.bag.writer import BagWriter
+from ftdob_ros.core import cluster_ols
+from ftdob_ros.core import excitation
 from ftdob_ros.core import identify as core
 from ftdob_ros.core import params as P
+from ftdob_ros.core import svf
 from ftdob_ros.core.models import Coulomb
 from ftdob_ros.core.scenarios import simulate_params
 from ftdob_ros.core.scenarios import SIX_MOTORS
@@ -42,11 +45,11 @@ def _record(result, **replace) -> core.Record:
 
 
 def _truth(node_params) -> dict:
-    return core.true_theta(P.check_types('plant', node_params['plant']))
+    return excitation.true_theta(P.check_types('plant', node_params['plant']))
 
 
-def _simulate(duration=core.EXCITATION_DURATION_S, **plant):
-    params = core.excitation_params()
+def _simulate(duration=excitation.EXCITATION_DURATION_S, **plant):
+    params = excitation.excitation_params()
     params['plant'].update(plant)
     return params, simulate_params(params, duration)
 
@@ -72,8 +75,8 @@ def test_svf_is_exact_for_a_held_step_and_a_ramp():
     t_ns = np.concatenate([[0], np.cumsum(rng.integers(500_000, 1_500_000, 3000))])
     t = t_ns / 1e9
     lam = 30.0
-    f = core.svf(t_ns, np.column_stack([t, np.ones(t.size)]), [True, False], lam,
-                 from_zero=True)
+    f = svf.svf(t_ns, np.column_stack([t, np.ones(t.size)]), [True, False], lam,
+                from_zero=True)
     decay = np.exp(-lam * t)
     step = (1.0 - decay * (1.0 + lam * t + 0.5 * (lam * t) ** 2),
             0.5 * lam ** 3 * t ** 2 * decay,
@@ -90,11 +93,11 @@ def test_matrix_exponential_and_t_quantiles_against_scipy():
     rng = np.random.default_rng(1)
     for scale in (0.01, 1.0, 30.0):
         m = scale * rng.standard_normal((5, 5))
-        np.testing.assert_allclose(core._expm(m), linalg.expm(m), rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(svf.expm(m), linalg.expm(m), rtol=1e-11, atol=1e-13)
     for dof in list(range(1, 130)) + [200, 1000, 10**6]:
-        assert core.t975(dof) == pytest.approx(stats.t.ppf(0.975, dof), abs=2e-3), dof
+        assert cluster_ols.t975(dof) == pytest.approx(stats.t.ppf(0.975, dof), abs=2e-3), dof
     with pytest.raises(ValueError, match='dof'):
-        core.t975(0)
+        cluster_ols.t975(0)
 
 
 def test_centred_velocity_and_standstill():
@@ -168,7 +171,7 @@ def test_recovers_the_actual_motor(recipe, motor):
 
 
 def test_bias_is_the_constant_load():
-    params, run = _simulate(load_torque=f'0.05 + {core.EXCITATION_LOAD}')
+    params, run = _simulate(load_torque=f'0.05 + {excitation.EXCITATION_LOAD}')
     truth = dict(_truth(params), bias=-0.05 / params['plant']['motor.J'])  # -tau_L / J
     result = core.identify([_record(run)], bias=True)
     _assert_recovered(result, truth, core.THETA_NAMES + (core.BIAS_NAME,))
@@ -195,10 +198,10 @@ def test_gaps_and_several_records_are_pooled(recipe):
 # -- refusals --------------------------------------------------------------------------------
 
 def test_constant_reference_is_refused_with_the_reason(tmp_path, capsys):
-    params = core.excitation_params()
+    params = excitation.excitation_params()
     params['reference'] = {'reference_type': 'constant', 'offset': 0.5, 'rate_hz': 1000.0,
                            'lockstep': True}
-    run = simulate_params(params, core.EXCITATION_DURATION_S)
+    run = simulate_params(params, excitation.EXCITATION_DURATION_S)
     with pytest.raises(core.IdentificationError, match='too little excitation: the motor '
                        'stood still'):
         core.identify([_record(run)])
@@ -225,9 +228,9 @@ def test_missing_or_zero_effort_is_refused(recipe):
 def test_parameters_the_motion_cannot_tell_apart_are_named():
     # a motor turning one way only (within the 10 V limit): S_f(x2) = 1 throughout, the
     # bias's own regressor
-    params = core.excitation_params()
+    params = excitation.excitation_params()
     del params['controller'], params['reference']
-    run = simulate_params(params, core.EXCITATION_DURATION_S,
+    run = simulate_params(params, excitation.EXCITATION_DURATION_S,
                           open_loop_input='8.0 + sine(amplitude=1.5, frequency=1.0)')
     with pytest.raises(core.IdentificationError, match='theta3 and bias cannot be told apart'):
         core.identify([_record(run)], bias=True)
@@ -370,7 +373,7 @@ def test_recipe_file_is_generated():
     assert RECIPE.read_text() == analysis.excitation_yaml(), \
         'config/identify.yaml is stale: regenerate it (its header says how)'
     params = config.load_params_file(RECIPE)
-    assert params == core.excitation_params()
+    assert params == excitation.excitation_params()
     assert params['observer']['observer_type'] == 'none'
     assert params['reference']['reference_type'] == 'chirp'
     apply_overrides(params)
@@ -384,7 +387,7 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
     assert lines[1].split() == ['parameter', 'true', 'mean', 'error', 'largest', 'error',
                                 'mean', 'half-width', '95', '%', 'intervals', 'holding', 'it']
     got = json.loads(js.read_text())
-    truth = _truth(core.excitation_params())
+    truth = _truth(excitation.excitation_params())
     assert list(got) == list(core.THETA_NAMES)
     for row, name in zip(lines[3:6], core.THETA_NAMES):
         fig = got[name]
@@ -410,7 +413,7 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
 def _recipe_sets() -> list:
     """--set overrides that turn dc_motor's graph into the recipe's (every value compared)."""
     base = config.scenario_node_params('dc_motor', 'none')
-    recipe = core.excitation_params()
+    recipe = excitation.excitation_params()
     sets = []
     for node, params in recipe.items():
         want, have = P.check_types(node, params), P.check_types(node, base[node])
@@ -424,7 +427,7 @@ def test_graph_bag_identifies_as_the_offline_run(tmp_path, domain_id, recipe):
     params, run = recipe
     # one process (compose) runs the same node code as the executables, faster on two cores
     _, series = run_graph(tmp_path, domain_id, scenario='dc_motor', observer='none',
-                          duration=core.EXCITATION_DURATION_S, compose=True,
+                          duration=excitation.EXCITATION_DURATION_S, compose=True,
                           sets=_recipe_sets())
     assert np.array_equal(series.position, run.y[:, 0])
     groups = analysis.collect([tmp_path / 'bag'])

@@ -28,6 +28,7 @@ import numpy as np
 from ftdob_ros import topics
 from ftdob_ros.analysis.analyze import AnalyzeError
 from ftdob_ros.analysis.analyze import load_series
+from ftdob_ros.core import excitation
 from ftdob_ros.core import identify as core
 from ftdob_ros.core import params as P
 from ftdob_ros.core.models import Coulomb
@@ -161,7 +162,7 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
     """
     Return how often the 95 % intervals hold the truth, over ``runs`` simulated recipes.
 
-    The excitation run (``core.excitation_params``: the simulated dc_motor plant with its
+    The excitation run (``excitation.excitation_params``: the simulated dc_motor plant with its
     actual parameters) is simulated offline with the load-noise seeds 1..``runs`` (seed 1
     is config/identify.yaml's), and each run is identified as a recorded one is.
 
@@ -169,7 +170,7 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
     -------
     dict
         {theta name: {'true', 'mean_relative_error', 'max_relative_error',
-        'mean_half_width', 'covered', 'runs'}}: the plant's theta (``core.true_theta``),
+        'mean_half_width', 'covered', 'runs'}}: the plant's theta (``excitation.true_theta``),
         the mean of estimate / true - 1 (the bias of the method on this motor), the
         largest |estimate / true - 1|, the mean half-width of the intervals relative to
         the truth, and how many of the intervals held the true value.
@@ -185,13 +186,13 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
 
     if not (isinstance(runs, int) and runs >= 1):
         raise ValueError(f'runs must be an integer >= 1, got {runs!r}')
-    params = core.excitation_params()
-    truth = core.true_theta(P.check_types('plant', params['plant']))
+    params = excitation.excitation_params()
+    truth = excitation.true_theta(P.check_types('plant', params['plant']))
     out = {n: {'true': truth[n], 'mean_relative_error': 0.0, 'max_relative_error': 0.0,
                'mean_half_width': 0.0, 'covered': 0, 'runs': runs} for n in core.THETA_NAMES}
     for seed in range(1, runs + 1):
-        params['plant']['load_torque'] = core.excitation_load(seed)
-        result = simulate_params(params, core.EXCITATION_DURATION_S)
+        params['plant']['load_torque'] = excitation.excitation_load(seed)
+        result = simulate_params(params, excitation.EXCITATION_DURATION_S)
         group = JointRecords('', result.meta['joint_name'], several=False)
         for *_, rec, notes in _records([from_sim(result)], input_source,
                                        source=f'seed {seed}', name=f'seed {seed}'):
@@ -322,10 +323,10 @@ def overlay_yaml(results: dict, groups: dict) -> str:
 
 
 def excitation_yaml() -> str:
-    """Return the text of config/identify.yaml (generated from core.identify)."""
+    """Return the text of config/identify.yaml (generated from core.excitation)."""
     from ftdob_ros.graph.config import dump_params
 
-    ref = core.EXCITATION_REFERENCE
+    ref = excitation.EXCITATION_REFERENCE
     header = (
         'identify: the excitation run of `ftdob identify` (theta1..theta3 of (36)).\n'
         f'A chirp x1d = {ref["amplitude"]:g} sin(phi), {ref["frequency"]:g} -> '
@@ -341,10 +342,10 @@ def excitation_yaml() -> str:
         '8 V of the 10 V limit (inertia: amplitude (2 pi f1)^2 / theta1; viscous friction:\n'
         'amplitude 2 pi f1 theta2 / theta1). The speed must stay well above the\n'
         "encoder's velocity resolution for most of the sweep.\n"
-        'Generated from ftdob_ros.core.identify (test_identify checks they agree):\n'
+        'Generated from ftdob_ros.core.excitation (test_identify checks they agree):\n'
         '  python -c "from ftdob_ros.analysis.identify import excitation_yaml; '
         'print(excitation_yaml(), end=\'\')" > config/identify.yaml')
-    return dump_params(core.excitation_params(), header=header)
+    return dump_params(excitation.excitation_params(), header=header)
 
 
 def _error(text: str) -> None:

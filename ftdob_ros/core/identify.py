@@ -58,16 +58,18 @@ covariance estimators", Journal of Econometrics 165(2), 137-151, 2011.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 from dataclasses import field
 import math
 
 import numpy as np
 
+from ftdob_ros.core.cluster_ols import cluster_ols
+from ftdob_ros.core.cluster_ols import t975
 from ftdob_ros.core.models import Coulomb
 from ftdob_ros.core.models import dc_motor_nominal
 from ftdob_ros.core.models import FrictionModel
+from ftdob_ros.core.svf import svf
 from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
 from ftdob_ros.core.timebase import seconds
 
@@ -112,12 +114,6 @@ MAX_STANDSTILL_FRACTION = 0.25
 # theta1 must be pinned down at least this well (95 % half-width / estimate): the motor
 # moves because of it, so without it nothing is identified
 MAX_THETA1_RELATIVE_CI = 0.2
-
-# Student's t 97.5 % quantiles by degrees of freedom (the core has no scipy); between the
-# entries the quantile is interpolated linearly in 1/dof, exact to 1e-3
-_T975 = {1: 12.7062, 2: 4.3027, 3: 3.1824, 4: 2.7764, 5: 2.5706, 6: 2.4469, 7: 2.3646,
-         8: 2.3060, 9: 2.2622, 10: 2.2281, 12: 2.1788, 15: 2.1314, 20: 2.0860, 25: 2.0595,
-         30: 2.0423, 40: 2.0211, 60: 2.0003, 120: 1.9799, math.inf: 1.9600}
 
 
 class IdentificationError(ValueError):
@@ -223,100 +219,6 @@ class Identification:
             out[f'{name}_ci95'] = list(self.interval(name))
         out.update({'fit_r2': float(self.fit_r2), 'samples': int(self.samples)})
         return out
-
-
-def t975(dof) -> float:
-    """Return Student's t 97.5 % quantile for ``dof`` >= 1 degrees of freedom."""
-    if not dof >= 1:
-        raise ValueError(f'dof must be >= 1, got {dof!r}')
-    keys = sorted(_T975)
-    if dof in _T975:
-        return _T975[dof]
-    hi = next(k for k in keys if k > dof)
-    lo = keys[keys.index(hi) - 1]
-    w = (1.0 / lo - 1.0 / dof) / (1.0 / lo - (0.0 if math.isinf(hi) else 1.0 / hi))
-    return _T975[lo] + w * (_T975[hi] - _T975[lo])
-
-
-def _expm(m: np.ndarray) -> np.ndarray:
-    """Return the matrix exponential of a small matrix (scaling and squaring, Taylor)."""
-    norm = float(np.abs(m).sum(axis=0).max())
-    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
-    a = m / 2.0 ** squarings
-    out = np.eye(m.shape[0])
-    term = np.eye(m.shape[0])
-    for k in range(1, 19):   # |a| <= 1/4: the remainder is below 0.25^19 / 19!
-        term = term @ a / k
-        out = out + term
-    for _ in range(squarings):
-        out = out @ out
-    return out
-
-
-def svf_step(bandwidth: float, h: float):
-    """
-    Return the exact one-sample update of the SVF states over an interval h [s].
-
-    The states w of F = three lags lambda / (s + lambda) in a row; over [t, t + h] with
-    input x(t + tau) = x_k + (x_{k+1} - x_k) tau / h:
-    w_{k+1} = Phi w_k + gamma0 x_k + gamma1 (x_{k+1} - x_k); a held input has
-    x_{k+1} - x_k = 0. Returns (Phi (3, 3), gamma0 (3,), gamma1 (3,)).
-    """
-    lam = bandwidth
-    m = np.zeros((5, 5))
-    m[:3, :3] = lam * h * np.array([[-1.0, 0.0, 0.0], [1.0, -1.0, 0.0], [0.0, 1.0, -1.0]])
-    m[0, 3] = lam * h   # the input drives the first lag
-    m[3, 4] = 1.0       # the input's slope over the sample, (x_{k+1} - x_k) / h
-    e = _expm(m)
-    return e[:3, :3], e[:3, 3], e[:3, 4]
-
-
-def svf_outputs(bandwidth: float) -> np.ndarray:
-    """
-    Return C (3, 3): (F[x], s F[x], s^2 F[x]) = C w for the SVF states w.
-
-    With w3 = F[x]: s F[x] = lambda (w2 - w3), s^2 F[x] = lambda^2 (w1 - 2 w2 + w3).
-    """
-    lam = bandwidth
-    lam2 = lam * lam
-    return np.array([[0.0, 0.0, 1.0], [0.0, lam, -lam], [lam2, -2.0 * lam2, lam2]])
-
-
-def svf(t_ns, signals, first_order_hold, bandwidth: float, *,
-        from_zero: bool = False) -> np.ndarray:
-    """
-    Filter sampled signals through the SVF; return (N, 3, m): F, s F, s^2 F of each.
-
-    Parameters
-    ----------
-    t_ns : ndarray (N,) int64
-        Sample stamps [ns].
-    signals : ndarray (N, m)
-        Column j is the signal j at the samples; a held column (ZOH) holds row k over
-        [t_k, t_{k+1}).
-    first_order_hold : sequence of m bool
-        True: the column is interpolated linearly between samples; False: held.
-    bandwidth : float
-        lambda [rad/s].
-    from_zero : bool
-        Start from zero states (every signal zero before t_0); default: at rest at the
-        first row (every state equal to it, as if it had been constant before t_0).
-
-    """
-    x = np.asarray(signals, dtype=float)
-    foh = np.asarray(first_order_hold, dtype=float)
-    h_ns = np.diff(np.asarray(t_ns, dtype=np.int64))
-    w = np.zeros((3, x.shape[1])) if from_zero else np.repeat(x[:1], 3, axis=0)
-    states = np.empty((x.shape[0], 3, x.shape[1]))
-    states[0] = w
-    cache = {}
-    for k, step in enumerate(h_ns.tolist()):
-        if step not in cache:
-            cache[step] = svf_step(bandwidth, seconds(step))
-        phi, g0, g1 = cache[step]
-        w = phi @ w + np.outer(g0, x[k]) + np.outer(g1, foh * (x[k + 1] - x[k]))
-        states[k + 1] = w
-    return np.einsum('ij,njm->nim', svf_outputs(bandwidth), states)
 
 
 def _check_record(rec: Record, i: int):
@@ -609,15 +511,8 @@ def _estimate(names, y, phi, cluster, groups, bandwidth, coulomb, notes):
             f'{condition:.3g} > {MAX_CONDITION:g}), so {" and ".join(tied)} cannot be told '
             'apart; the motion must sweep speeds and accelerations (a constant reference or '
             'a motion too slow for the encoder does not)')
-    beta, *_ = np.linalg.lstsq(z, y, rcond=None)
-    resid = y - z @ beta
-    rows, p = z.shape
-    bread = np.linalg.inv(z.T @ z)
-    scores = np.zeros((groups, p))
-    np.add.at(scores, cluster, z * resid[:, None])
-    # the small-sample factor of the cluster covariance (G / (G - 1)) (N - 1) / (N - p)
-    c = groups / (groups - 1) * (rows - 1) / (rows - p)
-    cov = c * bread @ (scores.T @ scores) @ bread
+    beta, resid, cov = cluster_ols(z, y, cluster, groups)
+    rows = z.shape[0]
     theta = beta / scale
     se = np.sqrt(np.diag(cov)) / scale
     half = t975(groups - 1) * se
@@ -639,57 +534,3 @@ def _estimate(names, y, phi, cluster, groups, bandwidth, coulomb, notes):
     return Identification(names=tuple(names), theta=theta, ci95=ci, fit_r2=r2, samples=rows,
                           blocks=groups, condition=condition, bandwidth=float(bandwidth),
                           coulomb=coulomb, notes=notes)
-
-
-# The excitation run of config/identify.yaml. The reference is a linear chirp rising from
-# well below the motor's mechanical pole (theta2 / (2 pi), about 0.6 Hz), where friction
-# dominates, to the pole, where the inertia (theta1) weighs as much as the viscous friction;
-# higher would need more than the rig's |u| <= 10 V. Its amplitude keeps the speed above
-# the encoder's velocity quantum for most of the sweep (1.3 rad/s at f0) and the peak input
-# near 8 V (A (2 pi f1)^2 / theta1 for the inertia, A 2 pi f1 theta2 / theta1 for the
-# viscous friction, theta3 / theta1). No observer: the controller's nominal model is all
-# it has, so nothing in the loop depends on an estimate of d. The simulated motor is
-# dc_motor's (the mismatch of DC_MOTOR_MISMATCH, the 10 V limit) without its load step: a
-# load that changes during the run is not part of (36).
-EXCITATION_DURATION_S = 20.0
-EXCITATION_REFERENCE = {'reference_type': 'chirp', 'amplitude': 1.0, 'frequency': 0.2,
-                        'f1': 0.6, 'chirp_duration': EXCITATION_DURATION_S}
-EXCITATION_LOAD_NOISE = 'noise(std=0.01, cutoff=50.0, seed={seed})'   # bearing torque
-
-
-def excitation_load(seed: int = 1) -> str:
-    """Return the excitation run's load torque: the bearing torque noise of ``seed``."""
-    return EXCITATION_LOAD_NOISE.format(seed=int(seed))
-
-
-EXCITATION_LOAD = excitation_load(1)
-
-
-def excitation_params() -> dict:
-    """
-    Return {node: params} of the excitation run (config/identify.yaml).
-
-    dc_motor's graph with ``observer_type: none``, the chirp reference above and the
-    bearing torque noise alone as the load; lockstep, ``duration_s`` set.
-    """
-    from ftdob_ros.core.scenarios import get_scenario
-
-    out = copy.deepcopy(get_scenario('dc_motor').params)
-    out['plant'].update(load_torque=EXCITATION_LOAD, duration_s=EXCITATION_DURATION_S)
-    out['observer']['observer_type'] = 'none'
-    out['controller']['use_velocity_estimate'] = False
-    rate = out['reference']['rate_hz']
-    out['reference'] = dict(EXCITATION_REFERENCE, rate_hz=rate, lockstep=True)
-    return out
-
-
-def true_theta(plant_params: dict) -> dict:
-    """
-    Return theta1..theta3 of (36) of a simulated dc_motor plant (its node parameters).
-
-    theta1 = Kt/J, theta2 = B/J, theta3 = tau_c/J from motor.*; the load torque enters as
-    -tau_L/J and is part of the disturbance d.
-    """
-    kt, j = plant_params['motor.Kt'], plant_params['motor.J']
-    return {'theta1': kt / j, 'theta2': plant_params['motor.B'] / j,
-            'theta3': plant_params['motor.tau_c'] / j}
