@@ -490,3 +490,16 @@ def test_a_killed_recording_is_recovered(tmp_path, storage):
     assert 'ftdob' in out.stdout and 'Me [rad]' in out.stdout
     assert 'note: ftdob: the recording was not closed' in out.stdout
     assert f'recovered {sum(series.meta["topic_counts"].values())} messages' in out.stdout
+
+
+def test_a_full_sqlite3_database_is_a_bag_error(tmp_path):
+    bag = BagWriter(tmp_path / 'full', storage='sqlite3', flush_period_s=1000.0)
+    bag.add_topic(T.JOINT_STATES, T.MSG_TYPES[T.JOINT_STATES])
+    conn = bag._writer.storage.conn
+    pages = conn.execute('PRAGMA page_count').fetchone()[0]
+    conn.execute(f'PRAGMA max_page_count={pages + 2}')   # a disk that is full
+    raw = bytes(state_cdr(0, 0.0, 0.0, 0.0)) + b'x' * 4000
+    with pytest.raises(BagError, match='full'):
+        for k in range(1000):
+            bag.write(T.JOINT_STATES, k, raw)
+        bag.flush()

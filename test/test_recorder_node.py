@@ -1,10 +1,15 @@
-"""The recorder node in this process: the names it records under, remaps included."""
+"""The recorder node in this process: the names it records under, storage failures."""
 
 import time
 
 import pytest
+from rcl_interfaces.msg import Parameter
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.msg import ParameterValue
 import rclpy
 from rclpy.context import Context
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -86,8 +91,17 @@ def test_a_failing_storage_is_an_error_status_not_a_crash(tmp_path, domain_id):
         assert len(flush) == 1
         flush[0].callback()
         assert 'cannot flush the bag' in recorder.diag.faults['storage'][1]
-        recorder._store('write the metadata', recorder.writer.set_custom, 'k', 'v')
+        switch = ParameterEvent(node='/observer', new_parameters=[Parameter(
+            name='observer_type', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                       string_value='eso'))])
+        recorder._on_param_event(switch)   # (the bag's observer type: its metadata)
         assert 'cannot write the metadata' in recorder.diag.faults['storage'][1]
+        # cleanup: the bag cannot be closed, and the node releases what it made anyway
+        recorder.writer._writer.close = full_disk
+        assert recorder.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        assert recorder.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+        assert 'cannot close the bag' in recorder.diag.faults['storage'][1]
+        assert not recorder.configured and recorder._entities == []
     finally:
         recorder.destroy_node()
         rclpy.try_shutdown(context=ctx)

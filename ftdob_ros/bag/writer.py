@@ -17,6 +17,7 @@ import math
 import operator
 import os
 from pathlib import Path
+import sqlite3
 import time
 from typing import TYPE_CHECKING
 
@@ -36,6 +37,9 @@ if TYPE_CHECKING:
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 BAG_VERSION = 9
 SIDECAR_FORMAT = 'ftdob_recording/1'
+# what a storage raises when it fails (a full disk: OSError from mcap's file, sqlite3's own
+# error from the database)
+STORAGE_ERRORS = (WriterError, OSError, sqlite3.Error)
 
 
 class _FlushingWriter(Writer):
@@ -254,7 +258,7 @@ class BagWriter:
             raise ValueError(f't_ns must be >= 0 [ns], got {t_ns}')
         try:
             self._writer.write(conn, t_ns, raw)
-        except (WriterError, OSError) as err:
+        except STORAGE_ERRORS as err:
             raise BagError(f'cannot write to {self.path}: {err}') from err
         self._counts[topic] += 1
 
@@ -263,7 +267,7 @@ class BagWriter:
         if not self._closed:
             try:
                 self._writer.flush()
-            except OSError as err:
+            except STORAGE_ERRORS as err:
                 raise BagError(f'cannot flush {self.path}: {err}') from err
 
     def close(self) -> None:
@@ -275,7 +279,7 @@ class BagWriter:
             self._writer.set_custom_data(key, value)
         try:
             self._writer.close()
-        except (WriterError, OSError) as err:
+        except STORAGE_ERRORS as err:
             raise BagError(f'cannot close {self.path}: {err}') from err
         self._write_sidecar()
 

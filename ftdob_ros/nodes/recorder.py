@@ -154,8 +154,14 @@ class RecorderNode(GraphNode):
         self._store('flush the bag', self.writer.flush)   # (a paused recording is durable)
 
     def _release(self):
-        self._close()
-        super()._release()
+        # cleanup and shutdown transitions: the bag is closed if it can be, and what the
+        # node made is released whatever the storage says
+        try:
+            self._close()
+        except BagError as err:
+            self._storage_failed('close the bag', err)
+        finally:
+            super()._release()
 
     def _on_message(self, topic, raw):
         if self._store(f'write {topic}', self.writer.write, topic,
@@ -228,14 +234,16 @@ class RecorderNode(GraphNode):
         self._close()
 
     def _close(self):
+        """Close the bag with the metadata gathered (BagError if the storage cannot)."""
         if self.writer is None or self.writer.closed:
             return
+        # (a sidecar that cannot be written keeps the value for metadata.yaml all the same)
         if self.node_params:
-            self.writer.set_custom(topics.META_PARAMETERS,
-                                   json.dumps(self.node_params, sort_keys=True, default=str))
+            self._store('write the metadata', self.writer.set_custom, topics.META_PARAMETERS,
+                        json.dumps(self.node_params, sort_keys=True, default=str))
         if len(self.observer_changes) > 1:
-            self.writer.set_custom(topics.META_OBSERVER_CHANGES,
-                                   json.dumps(self.observer_changes))
+            self._store('write the metadata', self.writer.set_custom,
+                        topics.META_OBSERVER_CHANGES, json.dumps(self.observer_changes))
         self.writer.close()
         counts = ', '.join(f'{t}: {n}' for t, n in self.writer.counts.items())
         print(f'[INFO] [recorder]: closed {self.writer.path} ({counts})', flush=True)
