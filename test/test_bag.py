@@ -286,7 +286,8 @@ def test_joint_selection(tmp_path):
 
 def test_the_reader_leaves_out_what_the_nodes_refuse(tmp_path):
     # a state without names, one with a NaN velocity, one whose arrays do not match its
-    # names, and an infinite estimate: the controller refuses each, and so does the reader
+    # names, one of another joint, and an infinite estimate: the controller refuses each,
+    # and so does the reader
     path = tmp_path / 'refused'
     js = T.JOINT_STATES
     with BagWriter(path) as bag:
@@ -299,9 +300,12 @@ def test_the_reader_leaves_out_what_the_nodes_refuse(tmp_path):
         bag.write(js, 10, state_cdr(6 * DT_NS, 6.0, 0.5, 0.0, names=()))
         bag.write(js, 11, state_cdr(7 * DT_NS, 7.0, math.nan, 0.0))
         bag.write(js, 12, state_cdr(8 * DT_NS, [8.0, 8.0], [0.5, 0.5], [0.0, 0.0]))
+        bag.write(js, 13, state_cdr(9 * DT_NS, 9.0, 0.5, 0.0, names=('other_joint',)))
     series = read_run(path)
     assert series.t_ns.tolist() == [k * DT_NS for k in range(6)]
     assert np.isfinite(series.velocity).all()
+    assert series.meta['duplicate_states'] == 0
+    assert any('4 of 10 messages left out' in n for n in series.meta['missing'])
     assert series.d_hat[4] == 1.0   # the infinite one is left out: the one before is held
     assert any('d_hat: 1 of 6 samples' in n for n in series.meta['missing'])
 

@@ -81,17 +81,20 @@ def build_series(path, loaded, joint_name: str | None, namespace: str = '') -> R
         why = f'has no {name}' if states is None else f'has no {name} messages'
         raise BagError(f'{path} {why} (the timeline of a run); it has: {present}')
     name = topics.qualified(namespace, topics.JOINT_STATES)
-    picker = _JointPicker(path, name, joint_name or _config_joint_name(meta) or DEFAULT_JOINT,
+    picker = _JointPicker(path, name, states,
+                          joint_name or _config_joint_name(meta) or DEFAULT_JOINT,
                           explicit=joint_name is not None)
     t_ns, rows = _by_stamp(states, picker.state)
     if t_ns.size == 0:
         raise BagError(f'{path}: no {name} message has a finite position and velocity for '
-                       'the joint')
+                       f'joint {picker.joint!r}')
     first_names = tuple(states[0].name)
-    wanted = picker.wanted
-    meta['joint_name'] = first_names[0] if first_names and wanted not in first_names \
-        else wanted
-    meta['duplicate_states'] = len(states) - int(t_ns.size)
+    meta['joint_name'] = picker.joint
+    if picker.refused:
+        notes.append(f'{name}: {picker.refused} of {len(states)} messages left out, as the '
+                     f'nodes refuse them (no joint {picker.joint!r}, mismatched arrays or '
+                     'not finite)')
+    meta['duplicate_states'] = len(states) - picker.refused - int(t_ns.size)
     rows = np.array(rows, dtype=float)
     position, velocity, effort = rows[:, 0], rows[:, 1], rows[:, 2]
     joint = meta['joint_name']
@@ -175,37 +178,33 @@ def _config_joint_name(meta: dict) -> str | None:
 
 class _JointPicker:
     """
-    The joint of each /joint_states message, read as the nodes read it.
+    The run's joint, and its state in each /joint_states message, read as the nodes read it.
 
-    The wanted joint by name; without an explicit name, a message with a single joint
-    gives that joint. A state the nodes refuse (no names, arrays not one entry per name,
-    not finite: ``messages.read_joints``) is left out, as they leave it out.
+    The wanted joint by name; without an explicit name, a bag whose first named state has a
+    single joint gives that joint. The joint is chosen once, for the whole bag. A state the
+    nodes refuse (no names, not that joint, arrays not one entry per name, not finite:
+    ``messages.read_joints``) is left out, as they leave it out; ``refused`` counts them.
     """
 
-    def __init__(self, path, topic: str, wanted: str, *, explicit: bool):
-        self.path, self.topic, self.wanted, self.explicit = path, topic, wanted, explicit
-
-    def joint(self, msg) -> str | None:
-        """Return the joint to read in ``msg`` (None for a message without names)."""
-        names = list(msg.name)
-        if self.wanted in names:
-            return self.wanted
-        if not names:
-            return None
-        if not self.explicit and len(names) == 1:
-            return names[0]
-        raise BagError(f'{self.path}: {self.topic} has no joint {self.wanted!r} '
-                       f'(joints: {", ".join(names)}); give joint_name')
+    def __init__(self, path, topic: str, states, wanted: str, *, explicit: bool):
+        self.path, self.topic = path, topic
+        names = next((list(m.name) for m in states if len(m.name)), [])
+        if wanted in names or not names:
+            self.joint = wanted
+        elif not explicit and len(names) == 1:
+            self.joint = names[0]
+        else:
+            raise BagError(f'{path}: {topic} has no joint {wanted!r} (joints: '
+                           f'{", ".join(names)}); give joint_name')
+        self.refused = 0
 
     def state(self, msg):
         """Return (position, velocity, effort) of the joint (effort NaN if absent), or None."""
-        joint = self.joint(msg)
-        if joint is None:
-            return None
-        values, _kind, _why = read_joints(msg, (joint,))
+        values, _kind, _why = read_joints(msg, (self.joint,))
         if values is None:
+            self.refused += 1
             return None
-        effort = _joint_effort(joint)(msg)
+        effort = _joint_effort(self.joint)(msg)
         return values[0][0], values[1][0], float('nan') if effort is None else effort
 
 
