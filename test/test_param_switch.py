@@ -94,11 +94,13 @@ def test_observer_switch_is_bumpless_and_invalid_values_are_refused(tmp_path, do
     # sample, towards it: that is no bump)
     error = np.abs(run.d_hat - run.d)
     for (t_ns, kind), (t_s, _) in zip(changes[1:], SWITCHES):
+        # the switch lands between the clock the client waited for and the recorder's date
+        # of its parameter event (sim time: the graph runs on meanwhile)
+        k0 = int(np.searchsorted(run.t_ns, round(t_s * 1e9)))
         k = int(np.searchsorted(run.t_ns, t_ns))
-        # the recorder dates a switch on sim time, at (or just after) the clock waited for
-        assert t_s <= t_ns * 1e-9 < t_s + 0.5 and 130 <= k < run.t_ns.size - 130, (kind, t_ns)
-        around = error[k - 5:k + 5].max()            # the switch lands in here
-        own = max(error[k - 130:k - 30].max(), error[k + 30:k + 130].max())
+        assert k0 <= k < k0 + 1000 and k + 130 < run.t_ns.size, (kind, t_s, t_ns)
+        around = error[k0 - 5:k + 5].max()
+        own = max(error[k0 - 130:k0 - 30].max(), error[k + 30:k + 130].max())
         assert around <= 1.5 * own + 0.05, (kind, around, own)
     # tracking stays bounded through all switches
     assert np.isfinite(run.e).all() and np.max(np.abs(run.e[t > 1.0])) < 20.0
