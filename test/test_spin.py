@@ -1,34 +1,28 @@
 """A node process's main: a stop during the start-up is a clean stop."""
 
-import signal
+import subprocess
+import sys
 
-import pytest
+# a reference whose start-up is interrupted as SIGINT's handler interrupts it, between two
+# of its autostart transitions; run as a process, as a node runs
+STOPPED_WHILE_STARTING = """
 import rclpy
-from rclpy.signals import uninstall_signal_handlers
-
 from ftdob_ros.nodes.reference import ReferenceNode
 from ftdob_ros.nodes.spin import spin_node
 
 
 class StoppedWhileStarting(ReferenceNode):
-    """A reference whose start-up is interrupted as SIGINT's handler would interrupt it."""
-
     def _configure(self):
         super()._configure()
-        rclpy.try_shutdown()   # what rclpy's SIGINT handler does, between two transitions
+        rclpy.try_shutdown()
 
 
-@pytest.fixture
-def own_signals():
-    """Give this process its signal handlers back after a node's main installed its own."""
-    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    yield
-    uninstall_signal_handlers()
-    for s, handler in before.items():
-        signal.signal(s, handler)
+raise SystemExit(spin_node(StoppedWhileStarting, ['--ros-args', '-p', 'lockstep:=false']))
+"""
 
 
-def test_sigint_during_the_autostart_transitions_exits_0(domain_id, capfd, own_signals):
-    code = spin_node(StoppedWhileStarting, args=['--ros-args', '-p', 'lockstep:=false'])
-    assert code == 0
-    assert 'Traceback' not in capfd.readouterr().err
+def test_sigint_during_the_autostart_transitions_exits_0(domain_id):
+    out = subprocess.run([sys.executable, '-c', STOPPED_WHILE_STARTING], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert 'Traceback' not in out.stdout + out.stderr
