@@ -5,6 +5,7 @@ import json
 import pytest
 
 from ftdob_ros.cli import main
+from ftdob_ros.core.scenarios import with_overrides
 from ftdob_ros.graph import config
 
 MAIN = config.share_path('config', 'dc_motor.yaml')
@@ -53,3 +54,8 @@ def test_sim_params_dt_is_the_scenarios_rule(tmp_path, capsys, dt):
     assert code == 0, out.err
     (_, from_scenario), = metrics.items()
     assert from_file == from_scenario and from_file['samples'] == round(0.1 / dt)
+
+
+def test_dt_sets_the_plant_and_the_reference_rate():
+    params = with_overrides(config.load_params_files([MAIN]), dt=2e-3)
+    assert params['plant']['rate_hz'] == params['reference']['rate_hz'] == 500.0
