@@ -40,15 +40,16 @@ def two_motors(tmp_path_factory, module_domain_id):
         results[ns] = bringup(params, record=out / ns.strip('/'), domain_id=module_domain_id,
                               namespace=ns, say=logs[ns].append, timeout_s=180.0)
 
-    threads = [threading.Thread(target=run, args=item) for item in MOTORS.items()]
-    for t in threads:
-        t.start()
+    # the probe listens before the graphs start, so that it hears every node's first status
     probe = ProbeNode('namespace_probe')
     statuses = set()   # every status name on /diagnostics (global: both graphs publish there)
     probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
                                    lambda m: statuses.update(s.name for s in m.status),
                                    qos.reliable_volatile(100))
     expected = {f'{ns}/{n}' for ns in MOTORS for n in topics.NODES}
+    threads = [threading.Thread(target=run, args=item) for item in MOTORS.items()]
+    for t in threads:
+        t.start()
     try:
         asked = {ns: {**probe.get_parameters(f'{ns}/plant', ('motor.J', 'motor.B')),
                       **probe.get_parameters(f'{ns}/reference', ('amplitude',))}
