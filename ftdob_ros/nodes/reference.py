@@ -12,14 +12,12 @@ from __future__ import annotations
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
-from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from ftdob_ros import topics
 from ftdob_ros.core import builders
 from ftdob_ros.core.timebase import seconds
-from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.messages import set_stamp
 from ftdob_ros.nodes import clocks
@@ -46,17 +44,16 @@ class ReferenceNode(GraphNode):
     def _configure(self):
         self.reference = builders.build_reference(self.params.values)
         self.pub = self.publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
-        if self.lockstep and self.get_parameter('use_sim_time').value:
-            # on sim time the node's clock already follows /clock: answer each tick from a
-            # clock jump callback instead of a second /clock subscription, and re-send the
-            # current reference while the clock stands still (the graph waits for it)
+        if self.lockstep:
+            # on sim time (GraphNode sets it in lockstep) the node's clock follows /clock:
+            # answer each tick from a clock jump callback instead of a second /clock
+            # subscription, and re-send the current reference while the clock stands still
+            # (the graph waits for it)
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
                 post_callback=self._while_up(self._while_active(self._on_jump)))
             self.timer(STILL_S, self._on_still, clock=clocks.steady_clock())
-        elif self.lockstep:
-            self.subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.CLOCK)
         else:
             self.timer(1.0 / self.params['rate_hz'], self._tick, clock=clocks.steady_clock())
         self.get_logger().info(f'reference {self.reference.params()}')
@@ -93,11 +90,6 @@ class ReferenceNode(GraphNode):
             self._last_move_ns = clocks.now_steady_ns()
         self.last_clock = t_ns
         self._publish(t_ns, t_ns)
-
-    def _on_clock(self, msg: ClockMsg):
-        # every /clock message is a tick (a re-sent one too: the graph waits for it)
-        self.diag.count_in(topics.CLOCK)
-        self._tick_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec), resend=True)
 
     def _tick(self):
         stamp = self.get_clock().now().nanoseconds
