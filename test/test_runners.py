@@ -86,3 +86,16 @@ def test_a_failing_callback_does_not_stop_a_composed_graph(domain_id, monkeypatc
     # the lost reference is sent again once the clock stands still: the run completes
     assert result['code'] == 0, lines
     assert result['nodes'] == {n: 0 for n in ('plant', 'controller', 'observer', 'reference')}
+
+
+def test_overlapping_sessions_leave_the_environment_as_they_found_it(tmp_path, domain_id,
+                                                                     monkeypatch):
+    # two bringups in threads: the first to start is the first to end
+    monkeypatch.delenv(launcher.PROFILES_VAR, raising=False)
+    first = Session(_run(tmp_path, domain_id), args=[])
+    second = Session(_run(tmp_path, domain_id), args=[])
+    first.__enter__()
+    second.__enter__()
+    first.__exit__(None, None, None)
+    second.__exit__(None, None, None)
+    assert launcher.PROFILES_VAR not in os.environ

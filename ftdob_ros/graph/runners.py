@@ -187,22 +187,22 @@ def run_composed(run: Run):
     codes = {}
     names = node_names(run.record)
     with Session(run, args=run.ros_args()) as session, ExitStack() as stack:
-        for name in names:
-            nodes[name] = NODE_CLASSES[name](context=session.context)
-            session.executor.add_node(nodes[name])
-        if run.quiet:
-            # the nodes log on this process's console: --quiet keeps their warnings and
-            # errors only (their own loggers, for the run; ``--log-level`` would set the
-            # process's default level for good)
-            stack.enter_context(logger_levels(
-                [n.get_logger().name for n in nodes.values()], LoggingSeverity.WARN))
-        meter = CpuMeter({'composed': lambda: sum(os.times()[:2])}, session.monitor)
         try:
+            for name in names:
+                nodes[name] = NODE_CLASSES[name](context=session.context)
+                session.executor.add_node(nodes[name])
+            if run.quiet:
+                # the nodes log on this process's console: --quiet keeps their warnings and
+                # errors only (their own loggers, for the run; ``--log-level`` would set the
+                # process's default level for good)
+                stack.enter_context(logger_levels(
+                    [n.get_logger().name for n in nodes.values()], LoggingSeverity.WARN))
+            meter = CpuMeter({'composed': lambda: sum(os.times()[:2])}, session.monitor)
             failed, wall, cpu = _drive(run, session, LocalTransitions(nodes), meter)
             for _ in range(5):
                 session.spin(0.02)
         finally:
-            # every node is shut down (the recorder closes its bag) whatever happened above
+            # every node made is shut down (the recorder closes its bag) whatever happened
             for name in [n for n in STOP_ORDER if n in nodes]:
                 try:
                     nodes[name].shutdown()

@@ -94,6 +94,7 @@ class Session:
         self._env = {k: os.environ.get(k) for k in ENV_KEYS}
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         launcher.use_transport_profile(os.environ)
+        self._set_env = {k: os.environ.get(k) for k in ENV_KEYS}
         self.context = Context()
         self.monitor = None
         self._old = {}
@@ -123,6 +124,8 @@ class Session:
             self.monitor.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
         for key, value in self._env.items():
+            if os.environ.get(key) != self._set_env[key]:
+                continue   # changed since (another session in a thread that ended first)
             if value is None:
                 os.environ.pop(key, None)
             else:
