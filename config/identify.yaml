@@ -6,7 +6,7 @@
 #   ftdob identify out/ident --out out/identified.yaml --json out/identified.json
 # The plant here is the simulated dc_motor (its actual parameters differ from the
 # nominal ones). On a real motor do not start the plant: run reference, controller,
-# observer and recorder with this file and -p lockstep:=false -p use_sim_time:=false,
+# observer and recorder with this file and -p lockstep:=false,
 # and scale amplitude and f1 to the driver's range: the peak input here is about
 # 8 V of the 10 V limit (inertia: amplitude (2 pi f1)^2 / theta1; viscous friction:
 # amplitude 2 pi f1 theta2 / theta1). The speed must stay well above the

@@ -193,8 +193,8 @@ def python_control_x1(system, duration=4.0, dt=1e-4):
     """
     import control as ct  # benchmark-only dependency
 
-    steps = int(round(duration / dt))
-    T = np.array([seconds(i * int(round(dt * 1e9))) for i in range(steps)])
+    dt_ns = to_ns(dt)
+    T = np.array([seconds(i * dt_ns) for i in range(samples_in(to_ns(duration), dt_ns))])
     resp = ct.input_output_response(system, T, 0, X0=[0.0, 0.0, 0.0], solve_ivp_method='RK45',
                                     solve_ivp_kwargs={'max_step': dt})
     return T, resp.outputs[0]

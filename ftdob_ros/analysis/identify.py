@@ -337,7 +337,7 @@ def excitation_yaml() -> str:
         '  ftdob identify out/ident --out out/identified.yaml --json out/identified.json\n'
         'The plant here is the simulated dc_motor (its actual parameters differ from the\n'
         'nominal ones). On a real motor do not start the plant: run reference, controller,\n'
-        'observer and recorder with this file and -p lockstep:=false -p use_sim_time:=false,\n'
+        'observer and recorder with this file and -p lockstep:=false,\n'
         "and scale amplitude and f1 to the driver's range: the peak input here is about\n"
         '8 V of the 10 V limit (inertia: amplitude (2 pi f1)^2 / theta1; viscous friction:\n'
         'amplitude 2 pi f1 theta2 / theta1). The speed must stay well above the\n'
