@@ -22,7 +22,7 @@ from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
 
-RATE = 250.0     # two graphs of five processes each on two cores
+RATE = 100.0     # two graphs of five processes each share two cores: keep each tick cheap
 # namespace -> its reference amplitude [rad]: 100 and 50 degrees, within the 10 V input limit
 MOTORS = {'/m1': math.radians(100.0), '/m2': math.radians(50.0)}
 
@@ -97,7 +97,7 @@ def test_each_graph_tracks_its_own_reference(two_motors, ns):
     amplitude = MOTORS[ns]
     assert run.meta['namespace'] == ns and run.label == f'{ns} ftdob'
     assert run.t_ns.size > 0.8 * RATE * 6.0
-    # the points its reference node sent (amplitude A sin(pi t) sampled at 250 Hz)
+    # the points its reference node sent (amplitude A sin(pi t) sampled at RATE)
     assert np.max(np.abs(two_motors.references[ns])) == pytest.approx(amplitude, rel=1e-3)
     last = run.t > run.t[-1] - 1.0
     assert np.median(np.abs(run.e[last])) < 0.1 * amplitude
