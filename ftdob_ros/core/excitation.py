@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 
+from ftdob_ros.core.builders import build_plant
+
 # The excitation run of config/identify.yaml. The reference is a linear chirp rising from
 # well below the motor's mechanical pole (theta2 / (2 pi), about 0.6 Hz), where friction
 # dominates, to the pole, where the inertia (theta1) weighs as much as the viscous friction;
@@ -48,11 +50,11 @@ def excitation_params() -> dict:
 
 def true_theta(plant_params: dict) -> dict:
     """
-    Return theta1..theta3 of (36) of a simulated dc_motor plant (its node parameters).
+    Return theta1..theta3 of (36) of a simulated plant (its node parameters).
 
-    theta1 = Kt/J, theta2 = B/J, theta3 = tau_c/J from motor.*; the load torque enters as
-    -tau_L/J and is part of the disturbance d.
+    They are the model :func:`builders.build_plant` gives the plant (for dc_motor, Kt/J,
+    B/J, tau_c/J of motor.*); a load torque enters as -tau_L/J and is part of the
+    disturbance d.
     """
-    kt, j = plant_params['motor.Kt'], plant_params['motor.J']
-    return {'theta1': kt / j, 'theta2': plant_params['motor.B'] / j,
-            'theta3': plant_params['motor.tau_c'] / j}
+    model = build_plant(plant_params)[0].model
+    return {'theta1': model.theta1, 'theta2': model.theta2, 'theta3': model.theta3}
