@@ -277,8 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--coverage', type=int, default=None, metavar='N',
                    help='instead of inputs: simulate the excitation run of '
                    'config/identify.yaml with N load-noise seeds (offline), identify each and '
-                   'print per parameter the largest relative error and how many of the N 95 '
-                   '%% intervals held the true theta of the simulated motor (--json: the '
+                   'print per parameter the true theta of the simulated motor, the mean and '
+                   'the largest relative error, the mean half-width of the 95 %% intervals '
+                   'and how many of the N intervals held the true theta (--json: the '
                    'figures)')
     p.set_defaults(func=cmd_identify)
 

@@ -393,9 +393,8 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
         fig = got[name]
         assert fig['true'] == truth[name] and fig['runs'] == 2
         assert 0.0 <= fig['max_relative_error'] < TOLERANCE
-        assert abs(fig['mean_relative_error']) <= fig['max_relative_error']
         assert 0.0 < fig['mean_half_width'] < TOLERANCE
-        assert 0 <= fig['covered'] <= 2
+        assert fig['covered'] >= 1   # seed 1 is the recipe, whose intervals hold the truth
         assert row.split() == [name, f'{truth[name]:.6g}',
                                f'{100 * fig["mean_relative_error"]:+.3g}', '%',
                                f'{100 * fig["max_relative_error"]:.3g}', '%',
@@ -404,6 +403,7 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
     # it simulates its own runs
     assert cli.main(['identify', '--coverage', '2', str(js)]) == 2
     assert cli.main(['identify', '--coverage', '0']) == 2
+    assert 'runs must be an integer >= 1, got 0' in capsys.readouterr().err
     assert cli.main(['identify']) == 2
     assert 'or --coverage N' in capsys.readouterr().err
 

@@ -423,13 +423,10 @@ def _main_coverage(args, coulomb: Coulomb, bandwidth: float) -> int:
     if args.paths or args.out or args.joint:
         _error('--coverage simulates its own runs: give no inputs, --out or --joint')
         return 2
-    if args.coverage < 1:
-        _error(f'--coverage must be at least 1, got {args.coverage}')
-        return 2
     try:
         figures = coverage(args.coverage, input_source=args.input, bias=args.bias,
                            coulomb=coulomb, bandwidth=bandwidth)
-    except IdentifyError as err:
+    except (IdentifyError, ValueError) as err:   # ValueError: N < 1
         _error(str(err))
         return 2
     print(coverage_report(figures))
