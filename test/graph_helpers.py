@@ -11,7 +11,6 @@ from ftdob_ros.core.scenarios import get_scenario
 from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import bringup
 from ftdob_ros.graph.graph_params import apply_overrides
-from ftdob_ros.graph.processes import NodeGraph
 
 
 def run_graph(tmp_path, domain_id, *, scenario='dc_motor', observer='ftdob', duration=1.0,
@@ -72,18 +71,6 @@ def assert_same_runs(a, b):
     assert a.t_ns.tolist() == b.t_ns.tolist()
     _assert_equal_pairs({name: (getattr(a, name), getattr(b, name)) for name in FIELDS},
                         'first run', 'second run')
-
-
-class Graph(NodeGraph):
-    """
-    The node processes of one test (processes.NodeGraph), in the test's ``tmp_path``.
-
-    ``assert_alive`` is NodeGraph.check_alive under the name of a test's check.
-    """
-
-    def assert_alive(self):
-        """Every node not killed on purpose is running."""
-        self.check_alive()
 
 
 class ProbeNode:

@@ -14,10 +14,10 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from ftdob_ros import messages
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_messages
+from ftdob_ros.graph.processes import NodeGraph
 from ftdob_ros.nodes import inputs
 from ftdob_ros.nodes import qos
 from graph_helpers import endless_params
-from graph_helpers import Graph
 from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
@@ -37,7 +37,7 @@ def joint_state(stamp_ns, name=('motor_joint',), position=(0.0,), velocity=(0.0,
 
 
 def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
-    g = Graph(tmp_path, domain_id, endless_params(False, ['plant.rate_hz=500.0']))
+    g = NodeGraph(tmp_path, domain_id, endless_params(False, ['plant.rate_hz=500.0']))
     g.start_all()
     probe = ProbeNode('bad_input_test')
     node = probe.node
@@ -55,7 +55,7 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     pub_est = node.create_publisher(AccelStamped, '/disturbance_estimate', qos.DATA_PUB)
 
     def spin_for(seconds):
-        probe.spin_for(seconds, check=g.assert_alive)
+        probe.spin_for(seconds, check=g.check_alive)
 
     # the graph's subscribers of each topic, and the recorder (DDS discovery on a loaded
     # host can take seconds: a message sent before the match is lost)
@@ -106,7 +106,7 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
         nodes = ('/observer', '/controller', '/plant')
         assert probe.spin_until(lambda: all(heard_at.get(n, 0.0) > t_last + 1.1 for n in nodes),
                                 30.0), heard_at
-        g.assert_alive()
+        g.check_alive()
     finally:
         probe.close()
         codes = g.stop_all()

@@ -30,7 +30,6 @@ from ftdob_ros.graph.processes import NodeGraph
 from ftdob_ros.messages import read_joint
 from ftdob_ros.nodes.inputs import StreamGuard
 from graph_helpers import endless_params
-from graph_helpers import Graph
 
 pytestmark = pytest.mark.graph
 
@@ -124,7 +123,7 @@ def run_fault(tmp_path_factory, domain_id, params, fault):
     Returns the fault's dict with the graph, its exit codes, the run and the messages of
     its bag.
     """
-    g = Graph(tmp_path_factory.mktemp('fault'), domain_id, params)
+    g = NodeGraph(tmp_path_factory.mktemp('fault'), domain_id, params)
     try:
         g.start_all()
         g.wait_recording()

@@ -23,8 +23,8 @@ from std_srvs.srv import Trigger
 from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.graph.bringup import bringup
+from ftdob_ros.graph.processes import NodeGraph
 from graph_helpers import endless_params
-from graph_helpers import Graph
 from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
@@ -66,7 +66,7 @@ class Operator(ProbeNode):
 def run(tmp_path_factory, module_domain_id):
     """Deactivate and re-activate the controller; refuse invalid transitions; ~/reset."""
     tmp = tmp_path_factory.mktemp('lifecycle')
-    graph = Graph(tmp, module_domain_id, endless_params(False, [f'plant.rate_hz={RATE}']))
+    graph = NodeGraph(tmp, module_domain_id, endless_params(False, [f'plant.rate_hz={RATE}']))
     op = Operator()
     out = SimpleNamespace(bag=graph.bag)
     try:
@@ -77,7 +77,7 @@ def run(tmp_path_factory, module_domain_id):
         out.reset = op.call(Trigger, '/observer/reset', Trigger.Request())
         op.spin_for(1.0)
         out.deactivated, out.t_off = op.transition('controller', 'deactivate')
-        op.spin_for(OFF_S, check=graph.assert_alive)
+        op.spin_for(OFF_S, check=graph.check_alive)
         out.off_state = op.state('controller')
         # transitions an inactive node does not have
         out.invalid = {label: op.change('controller', Transition(id=tid, label=label))[0]
@@ -86,7 +86,7 @@ def run(tmp_path_factory, module_domain_id):
         out.after_invalid = op.state('controller')
         out.n_off = len(op.commands)
         out.activated, out.t_on = op.transition('controller', 'activate')
-        op.spin_for(SETTLE_S + 1.5, check=graph.assert_alive)
+        op.spin_for(SETTLE_S + 1.5, check=graph.check_alive)
         out.on_state = op.state('controller')
         # ~/reset of an observer that is not active is refused
         op.transition('observer', 'deactivate')

@@ -15,9 +15,9 @@ from sensor_msgs.msg import JointState
 
 from ftdob_ros import topics
 from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.graph.processes import NodeGraph
 from ftdob_ros.messages import set_stamp
 from graph_helpers import endless_params
-from graph_helpers import Graph
 from graph_helpers import ProbeNode
 
 pytestmark = pytest.mark.graph
@@ -34,7 +34,7 @@ DATA = {
 
 
 def _graph(tmp_path, domain_id, lockstep):
-    return Graph(tmp_path, domain_id, endless_params(lockstep), record=False)
+    return NodeGraph(tmp_path, domain_id, endless_params(lockstep), record=False)
 
 
 @pytest.mark.parametrize('lockstep', [True, False], ids=['lockstep', 'realtime'])

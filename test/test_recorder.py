@@ -14,7 +14,7 @@ from ftdob_ros import topics
 from ftdob_ros.bag.reader import read_run
 from ftdob_ros.graph import config
 from ftdob_ros.graph.bringup import apply_overrides
-from graph_helpers import Graph
+from ftdob_ros.graph.processes import NodeGraph
 from graph_helpers import run_graph
 
 pytestmark = pytest.mark.graph
@@ -80,7 +80,7 @@ def test_lockstep_bag_has_every_message_with_metadata(tmp_path, domain_id, stora
 def _recording_graph(tmp_path, domain_id, storage):
     """Start a lockstep graph with a recorder (flushing every 0.2 s) that runs for a minute."""
     params = apply_overrides(config.scenario_node_params('dc_motor', 'ftdob'), duration=60.0)
-    g = Graph(tmp_path, domain_id, params, storage=storage)
+    g = NodeGraph(tmp_path, domain_id, params, storage=storage)
     g.start_all()
     return g
 
