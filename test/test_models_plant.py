@@ -29,6 +29,8 @@ def test_lumped_disturbance_is_32():
     expected = (10 - 5) * u - (15 - 8) * x[1] - 5 * math.copysign(1, x[1]) \
         + 100 * math.sin(2 * math.pi * t - math.pi / 3)
     assert d == pytest.approx(expected)
+    # it is exactly what makes the nominal model reproduce the actual derivative
+    assert nominal.f(x) + nominal.g(x) * u + d == pytest.approx(plant.derivative(x, u, t)[1])
 
 
 def test_rk4_matches_the_exact_linear_solution():
