@@ -95,10 +95,11 @@ def test_observer_switch_is_bumpless_and_invalid_values_are_refused(tmp_path, do
     error = np.abs(run.d_hat - run.d)
     for (t_ns, kind), (t_s, _) in zip(changes[1:], SWITCHES):
         # the switch lands between the clock the client waited for and the recorder's date
-        # of its parameter event (sim time: the graph runs on meanwhile)
+        # of its parameter event; how far apart is wall-clock time (the lockstep graph runs
+        # on while set_parameters is answered), so the window is bounded by the run alone
         k0 = int(np.searchsorted(run.t_ns, round(t_s * 1e9)))
         k = int(np.searchsorted(run.t_ns, t_ns))
-        assert k0 <= k < k0 + 1000 and k + 130 < run.t_ns.size, (kind, t_s, t_ns)
+        assert k0 <= k and k + 130 < run.t_ns.size, (kind, t_s, t_ns)
         around = error[k0 - 5:k + 5].max()
         own = max(error[k0 - 130:k0 - 30].max(), error[k + 30:k + 130].max())
         assert around <= 1.5 * own + 0.05, (kind, around, own)

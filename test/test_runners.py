@@ -55,14 +55,16 @@ def test_logger_levels_give_each_logger_its_own_level_back():
 
 
 @pytest.mark.graph
-def test_a_quiet_composed_bringup_leaves_the_process_log_levels(domain_id, capfd):
+@pytest.mark.parametrize('quiet', [True, False])
+def test_a_quiet_composed_bringup_leaves_the_process_log_levels(domain_id, capfd, quiet):
     default = rclpy.logging.get_logger_effective_level('ftdob_test.other')
     params = endless_params(True)
-    result = bringup(params, duration=0.2, compose=True, quiet=True, domain_id=domain_id,
+    result = bringup(params, duration=0.2, compose=True, quiet=quiet, domain_id=domain_id,
                      say=lambda _text: None, timeout_s=60.0)
     assert result['code'] == 0, result['summary']
     logged = capfd.readouterr().err
-    assert '[observer]' not in logged   # quiet: the nodes' info lines are held back
+    # quiet holds the nodes' info lines back; without it the observer's reach stderr here
+    assert ('[observer]' in logged) is not quiet
     assert rclpy.logging.get_logger_effective_level('ftdob_test.other') == default
     assert rclpy.logging.get_logger_level('observer') == LoggingSeverity.UNSET
 
