@@ -13,7 +13,7 @@ MAIN = config.share_path('config', 'dc_motor.yaml')
 
 def _overlay(tmp_path, duration_s):
     path = tmp_path / 'overlay.yaml'
-    path.write_text(f'/**/plant:\n  ros__parameters:\n    duration_s: {duration_s!r}\n')
+    path.write_text(config.dump_params({'plant': {'duration_s': duration_s}}))
     return path
 
 

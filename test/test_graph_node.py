@@ -14,13 +14,29 @@ from ftdob_ros.nodes.reference import ReferenceNode
 
 
 @pytest.fixture
-def node(domain_id):
-    ctx = Context()
-    rclpy.init(context=ctx, args=['--ros-args', '-p', 'lockstep:=false'])
-    n = ReferenceNode(context=ctx)
-    yield n
-    n.destroy_node()
-    rclpy.try_shutdown(context=ctx)
+def make_node(domain_id):
+    """Return make(cls, *ros_args): a node in a context of its own, both shut at teardown."""
+    made = []
+
+    def make(cls, *ros_args):
+        ctx = Context()
+        rclpy.init(context=ctx, args=['--ros-args', *ros_args])
+        try:
+            made.append(cls(context=ctx))
+        except BaseException:
+            rclpy.try_shutdown(context=ctx)
+            raise
+        return made[-1]
+
+    yield make
+    for n in made:
+        n.destroy_node()
+        rclpy.try_shutdown(context=n.context)
+
+
+@pytest.fixture
+def node(make_node):
+    return make_node(ReferenceNode, '-p', 'lockstep:=false')
 
 
 def test_a_callback_runs_while_the_context_is_up_and_not_after(node):
@@ -82,29 +98,22 @@ def test_a_destroyed_node_leaves_the_graph_at_once(domain_id):
         rclpy.try_shutdown(context=ctx)
 
 
-def test_subscriptions_and_timers_work_only_while_active_unless_always(domain_id):
-    ctx = Context()
-    rclpy.init(context=ctx, args=['--ros-args', '-p', 'lockstep:=false',
-                                  '-p', 'autostart:=false'])
-    n = ReferenceNode(context=ctx)
-    try:
-        n.trigger_configure()
-        fired = []
-        work = n.subscription(Empty, 'ftdob_test', lambda _m: fired.append('work'), 1)
-        books = n.timer(10.0, lambda: fired.append('books'), always=True)
-        work.callback(Empty())
-        books.callback()
-        assert fired == ['books']            # inactive: only the bookkeeping
-        n.trigger_activate()
-        work.callback(Empty())
-        assert fired == ['books', 'work']
-        n.trigger_deactivate()
-        work.callback(Empty())
-        books.callback()
-        assert fired == ['books', 'work', 'books']
-    finally:
-        n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+def test_subscriptions_and_timers_work_only_while_active_unless_always(make_node):
+    n = make_node(ReferenceNode, '-p', 'lockstep:=false', '-p', 'autostart:=false')
+    n.trigger_configure()
+    fired = []
+    work = n.subscription(Empty, 'ftdob_test', lambda _m: fired.append('work'), 1)
+    books = n.timer(10.0, lambda: fired.append('books'), always=True)
+    work.callback(Empty())
+    books.callback()
+    assert fired == ['books']            # inactive: only the bookkeeping
+    n.trigger_activate()
+    work.callback(Empty())
+    assert fired == ['books', 'work']
+    n.trigger_deactivate()
+    work.callback(Empty())
+    books.callback()
+    assert fired == ['books', 'work', 'books']
 
 
 @pytest.mark.parametrize('args, waits', [
@@ -112,32 +121,18 @@ def test_subscriptions_and_timers_work_only_while_active_unless_always(domain_id
     (['-p', 'lockstep:=false', '-p', 'estimate_timing:=same_stamp'], True),
     (['-p', 'lockstep:=false', '-p', 'estimate_timing:=freshest'], False),
 ])
-def test_the_controller_says_whether_a_state_waits_for_its_estimate(domain_id, args, waits):
-    ctx = Context()
-    rclpy.init(context=ctx, args=['--ros-args', *args])
-    n = ControllerNode(context=ctx)
-    try:
-        assert n.status()['waits_for_estimate'] is waits
-    finally:
-        n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+def test_the_controller_says_whether_a_state_waits_for_its_estimate(make_node, args, waits):
+    assert make_node(ControllerNode, *args).status()['waits_for_estimate'] is waits
 
 
 @pytest.mark.parametrize('source', ['command', 'command_array'])
-@pytest.mark.parametrize('lockstep, reliable', [(True, True), (False, False)])
-def test_the_observer_takes_its_input_u_reliably_in_lockstep(domain_id, source, lockstep,
-                                                             reliable):
-    # a lost u cannot be recovered in lockstep: the plant re-sends states, not commands
-    ctx = Context()
-    rclpy.init(context=ctx, args=['--ros-args', '-p', f'lockstep:={str(lockstep).lower()}',
-                                  '-p', f'input_source:={source}'])
-    n = ObserverNode(context=ctx)
-    try:
-        topic = n.resolve_topic_name(n.input_topic())
-        subs = [s for s in n.subscriptions if s.topic_name == topic]
-        assert len(subs) == 1
-        got = subs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
-        assert got is reliable
-    finally:
-        n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+@pytest.mark.parametrize('lockstep', [True, False])
+def test_the_observer_takes_its_input_u_reliably_in_lockstep(make_node, source, lockstep):
+    # a lost u cannot be recovered in lockstep: the plant re-sends states, not commands;
+    # in realtime the newest u is all that counts, so best effort
+    n = make_node(ObserverNode, '-p', f'lockstep:={str(lockstep).lower()}',
+                  '-p', f'input_source:={source}')
+    topic = n.resolve_topic_name(n.input_topic())
+    subs = [s for s in n.subscriptions if s.topic_name == topic]
+    assert len(subs) == 1
+    assert (subs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE) is lockstep

@@ -87,7 +87,8 @@ def test_a_failing_storage_is_an_error_status_not_a_crash(tmp_path, domain_id):
         assert level == ERROR and 'No space left on device' in message
         del recorder.diag.faults['storage']
         # the flush (timer, deactivate) and the metadata fail the same way
-        flush = [t for t in recorder.timers if t.timer_period_ns == int(0.5e9)]
+        period_ns = round(recorder.params['flush_period_s'] * 1e9)
+        flush = [t for t in recorder.timers if t.timer_period_ns == period_ns]
         assert len(flush) == 1
         flush[0].callback()
         assert 'cannot flush the bag' in recorder.diag.faults['storage'][1]
