@@ -118,8 +118,9 @@ def test_centred_velocity_and_standstill():
     assert got == [(0, 31, False), (39, 100, True)]
 
 
-def test_sf_is_evaluated_once_per_record(recipe, monkeypatch):
-    # one S_f per sample, for the standstill test and every stretch's regressor alike
+def test_sf_is_evaluated_once_per_record_and_window(recipe, monkeypatch):
+    # one S_f per sample and velocity window (the estimate's and the two of its
+    # sensitivity), for the standstill test and every stretch's regressor alike
     _, run = recipe
     calls = []
     centred = core.centred_velocity
@@ -130,7 +131,8 @@ def test_sf_is_evaluated_once_per_record(recipe, monkeypatch):
 
     monkeypatch.setattr(core, 'centred_velocity', counted)
     core.identify([_record(run)])
-    assert len(calls) == 1
+    w = core.VELOCITY_WINDOW_S
+    assert [c[2] for c in calls] == [w, 0.5 * w, 2.0 * w]
 
 
 def test_a_gap_is_longer_than_the_longest_step_a_plant_integrates():
@@ -394,7 +396,9 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
         assert fig['true'] == truth[name] and fig['runs'] == 2
         assert 0.0 <= fig['max_relative_error'] < TOLERANCE
         assert 0.0 < fig['mean_half_width'] < TOLERANCE
-        assert fig['covered'] >= 1   # seed 1 is the recipe, whose intervals hold the truth
+        # the intervals hold the truth (seed 2's statistical half-width alone misses theta1:
+        # the S_f window's sensitivity is what covers the bias of evaluating S_f)
+        assert fig['covered'] == 2
         assert row.split() == [name, f'{truth[name]:.6g}',
                                f'{100 * fig["mean_relative_error"]:+.3g}', '%',
                                f'{100 * fig["max_relative_error"]:.3g}', '%',

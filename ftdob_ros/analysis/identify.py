@@ -248,19 +248,23 @@ def report(results: dict) -> str:
         lines.append(f'{key}: fit R^2 = {r.fit_r2:.6f}, {r.samples} samples in {r.blocks} '
                      f'blocks, condition {r.condition:.3g}, SVF lambda = {r.bandwidth:g} '
                      f'rad/s, S_f = {_coulomb_text(r.coulomb)}')
-        rows = [('parameter', 'estimate', '95 % interval', '+-', 'unit')]
-        for name in r.names:
+        rows = [('parameter', 'estimate', '95 % interval', '+-', 'of it, S_f window', 'unit')]
+        for i, name in enumerate(r.names):
             lo, hi = r.interval(name)
             value = r[name]
-            half = (hi - lo) / 2.0
-            # a bias may be 0: its half-width in its unit, the parameters' relative
-            rel = f'{half:.2g}' if name == core.BIAS_NAME or not value else \
-                f'{100.0 * half / abs(value):.2g} %'
-            rows.append((name, f'{value:.6g}', f'[{lo:.6g}, {hi:.6g}]', rel,
+            rel = [_relative(x, value, name) for x in ((hi - lo) / 2.0, r.sf_sensitivity[i])]
+            rows.append((name, f'{value:.6g}', f'[{lo:.6g}, {hi:.6g}]', *rel,
                          core.UNITS[name]))
-        lines += _table(rows, left=(0, 4))
+        lines += _table(rows, left=(0, 5))
         lines += [f'  note: {n}' for n in r.notes]
     return '\n'.join(lines)
+
+
+def _relative(half: float, value: float, name: str) -> str:
+    """Return a half-width as a percentage of the estimate (a bias, maybe 0: in its unit)."""
+    if name == core.BIAS_NAME or not value:
+        return f'{half:.2g}'
+    return f'{100.0 * half / abs(value):.2g} %'
 
 
 def _coulomb_text(coulomb: Coulomb) -> str:

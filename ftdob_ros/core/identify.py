@@ -34,15 +34,21 @@ rest starts the filter from zero, which is exact; any other start leaves out
 
 The 95 % intervals: the filtered equation errors F[d] are correlated over a few filter
 time constants, and in closed loop the regressors answer past noise, so the OLS covariance
-s^2 (Phi' Phi)^-1 would be too narrow. The covariance is the cluster sandwich estimator
-over consecutive blocks of ``BLOCK_S`` seconds, with Student's t quantiles on G - 1
-degrees of freedom for G blocks (Bester, Conley & Hansen 2011): consistent under any
-correlation shorter than a block, and honest about having only G independent pieces. The
-interval is the statistical error only; a model error (the encoder's quantisation of the
-speed in S_f, a friction law other than S_f) biases the estimate beyond it. On the
-simulated excitation run that bias is about -0.1 % of theta1, two thirds of its interval's
-half-width, so the theta1 interval misses the truth in about a third of the runs
-(``ftdob identify --coverage 20`` measures the bias, the half-widths and the coverage).
+s^2 (Phi' Phi)^-1 would be too narrow. The statistical half-width comes from the cluster
+sandwich estimator over consecutive blocks of ``BLOCK_S`` seconds, with Student's t
+quantiles on G - 1 degrees of freedom for G blocks (Bester, Conley & Hansen 2011):
+consistent under any correlation shorter than a block, and honest about having only G
+independent pieces. It does not hold the bias of evaluating S_f on a smoothed speed: an
+encoder's speed must be averaged before S_f can be taken of it, and the average moves the
+switch of S_f at each reversal by an amount the input's quantisation-driven ripple shapes,
+so the error is correlated with the regressors. On the simulated excitation run that bias
+grows with the window and changes sign inside [W / 2, 2 W] around ``VELOCITY_WINDOW_S`` = W,
+and at W it is about two thirds of the statistical half-width of theta1, so the
+statistical interval alone missed the truth in a third of the runs. Each interval
+therefore adds to the statistical half-width the sensitivity to that choice: the largest
+change of the estimate when the window is halved or doubled (a bound on a systematic
+error, added linearly as such). ``ftdob identify --coverage N`` measures how often the
+intervals hold the simulated motor's theta.
 
 References
 ----------
@@ -160,7 +166,8 @@ class Identification:
     theta : ndarray (p,)
         Estimates, in the units of ``UNITS``.
     ci95 : ndarray (p, 2)
-        95 % intervals (cluster covariance, t on ``blocks - 1`` dof).
+        95 % intervals: the statistical half-width (cluster covariance, t on
+        ``blocks - 1`` dof) plus ``sf_sensitivity``.
     fit_r2 : float
         R^2 of the filtered equation (36).
     samples : int
@@ -173,6 +180,9 @@ class Identification:
         SVF bandwidth lambda [rad/s].
     coulomb : Coulomb
         The S_f the regression used.
+    sf_sensitivity : ndarray (p,)
+        The largest change of each estimate when the velocity window of S_f is halved or
+        doubled (0 where not measured), part of ``ci95``.
     notes : list of str
         What was left out, and why.
 
@@ -187,6 +197,7 @@ class Identification:
     condition: float
     bandwidth: float
     coulomb: Coulomb
+    sf_sensitivity: np.ndarray = None
     notes: list = field(default_factory=list)
 
     def __getitem__(self, name: str) -> float:
@@ -268,7 +279,8 @@ def centred_velocity(t_ns, velocity, window_s: float = VELOCITY_WINDOW_S) -> np.
     return np.where(known, out, np.nan)
 
 
-def measured_sf(t_ns, velocity, coulomb: Coulomb) -> np.ndarray:
+def measured_sf(t_ns, velocity, coulomb: Coulomb,
+                window_s: float = VELOCITY_WINDOW_S) -> np.ndarray:
     """
     Return S_f(x2) of (36) at each sample, on the centred velocity (NaN where it has none).
 
@@ -277,7 +289,7 @@ def measured_sf(t_ns, velocity, coulomb: Coulomb) -> np.ndarray:
     stretch both take it.
     """
     with np.errstate(invalid='ignore'):
-        return coulomb(centred_velocity(t_ns, velocity))
+        return coulomb(centred_velocity(t_ns, velocity, window_s))
 
 
 def standstill(s_f) -> np.ndarray:
@@ -406,10 +418,39 @@ def identify(records, *, coulomb: Coulomb | None = None, bias: bool = False,
         raise ValueError('no records to identify from')
     checked = [_check_record(rec, i) for i, rec in enumerate(records)]
     _check_input(np.concatenate([c[3] for c in checked]))
-    s_f = [measured_sf(c[0], c[2], coulomb) for c in checked]
-    still = [standstill(f) for f in s_f]
-    _check_motion(np.concatenate(still), np.concatenate([np.isfinite(c[2]) for c in checked]))
     names = THETA_NAMES + ((BIAS_NAME,) if bias else ())
+    result = _fit(names, records, checked, coulomb, bias, bandwidth, VELOCITY_WINDOW_S,
+                  check_motion=True)
+    # the bias of the window S_f is evaluated on is bounded by what halving or doubling it
+    # changes (module docstring); it widens the statistical interval, added linearly
+    sensitivity = np.zeros(len(names))
+    for window in (0.5 * VELOCITY_WINDOW_S, 2.0 * VELOCITY_WINDOW_S):
+        try:
+            other = _fit(names, records, checked, coulomb, bias, bandwidth, window)
+        except IdentificationError as err:
+            result.notes.append(f'S_f on a {1e3 * window:g} ms velocity window: not '
+                                f'identified ({err}); the intervals leave that window out')
+            continue
+        sensitivity = np.maximum(sensitivity, np.abs(other.theta - result.theta))
+    result.sf_sensitivity = sensitivity
+    result.ci95 = result.ci95 + np.column_stack([-sensitivity, sensitivity])
+    for name, value, (lo, hi) in zip(names, result.theta, result.ci95):
+        if lo <= 0.0 <= hi and name != BIAS_NAME:
+            result.notes.append(f'{name}: its 95 % interval [{lo:.4g}, {hi:.4g}] contains 0')
+        elif value < 0.0 and name != BIAS_NAME:
+            result.notes.append(f'{name} = {value:.4g} < 0 is not physical: the model (36) '
+                                'does not describe this motor')
+    return result
+
+
+def _fit(names, records, checked, coulomb, bias, bandwidth, window_s, *,
+         check_motion=False) -> Identification:
+    """Return the estimate with its statistical intervals, S_f on a ``window_s`` velocity."""
+    s_f = [measured_sf(c[0], c[2], coulomb, window_s) for c in checked]
+    still = [standstill(f) for f in s_f]
+    if check_motion:
+        _check_motion(np.concatenate(still),
+                      np.concatenate([np.isfinite(c[2]) for c in checked]))
     notes = []
     y, phi, cluster = _rows(records, checked, s_f, still, bias, bandwidth, notes)
     groups = int(cluster.max()) + 1
@@ -525,12 +566,6 @@ def _estimate(names, y, phi, cluster, groups, bandwidth, coulomb, notes):
             f'too little excitation: theta1 = {theta[i1]:.4g} +- {half[i1]:.2g} (95 %) is '
             f'not determined to {100 * MAX_THETA1_RELATIVE_CI:.0f} % (fit R^2 = {r2:.3g}): '
             'the input moves the motor too little above the noise')
-    for name, value, (lo, hi) in zip(names, theta, ci):
-        if lo <= 0.0 <= hi and name != BIAS_NAME:
-            notes.append(f'{name}: its 95 % interval [{lo:.4g}, {hi:.4g}] contains 0')
-        elif value < 0.0 and name != BIAS_NAME:
-            notes.append(f'{name} = {value:.4g} < 0 is not physical: the model (36) does '
-                         'not describe this motor')
     return Identification(names=tuple(names), theta=theta, ci95=ci, fit_r2=r2, samples=rows,
                           blocks=groups, condition=condition, bandwidth=float(bandwidth),
                           coulomb=coulomb, notes=notes)
