@@ -4,11 +4,14 @@ import pytest
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Empty
 
 from ftdob_ros.nodes.controller import ControllerNode
+from ftdob_ros.nodes.diagnostics import ERROR
 from ftdob_ros.nodes.observer import ObserverNode
 from ftdob_ros.nodes.reference import ReferenceNode
 
@@ -136,3 +139,28 @@ def test_the_observer_takes_its_input_u_reliably_in_lockstep(make_node, source, 
     subs = [s for s in n.subscriptions if s.topic_name == topic]
     assert len(subs) == 1
     assert (subs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE) is lockstep
+
+
+@pytest.mark.parametrize('start, fix', [
+    (('observer_type', 'bogus'), ('observer_type', 'eso')),       # a choice rclpy cannot see
+    (('ftdob.r2', -1.0), ('ftdob.r2', 5.0)),                      # out of the declared range
+    (('motor_joint.ldob.k', -3.0), ('motor_joint.ldob.k', 4.0)),  # a joint's own value
+])
+def test_a_start_value_refused_fails_configure_until_it_is_set(make_node, start, fix):
+    # as a lifecycle node: the process stays up, unconfigured, and says why
+    name, value = start
+    n = make_node(ObserverNode, '-p', 'autostart:=false', '-p', f'{name}:={value}')
+    assert n.trigger_configure() == TransitionCallbackReturn.FAILURE
+    level, reason = n.diag.faults['lifecycle']
+    assert level == ERROR and name in reason and repr(value) in reason, reason
+    assert n.get_parameter(name).value != value     # the node never ran on it
+    assert n.set_parameters([Parameter(fix[0], value=fix[1])])[0].successful
+    assert n.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert n.params[fix[0]] == fix[1]
+
+
+def test_a_read_only_start_value_refused_needs_a_restart(make_node):
+    n = make_node(ObserverNode, '-p', 'autostart:=false', '-p', 'input_source:=xx')
+    assert n.trigger_configure() == TransitionCallbackReturn.FAILURE
+    assert 'restart' in n.diag.faults['lifecycle'][1]
+    assert not n.set_parameters([Parameter('input_source', value='command')])[0].successful

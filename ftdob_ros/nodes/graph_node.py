@@ -36,10 +36,12 @@ class GraphNode(LifecycleNode):
     A node of the graph: parameters, throttled warnings, rejections, diagnostics, lifecycle.
 
     Its parameters are declared from the core specs and validated by the core builder
-    when it is made (a bad params file fails at start); it watches the publishers of its
-    inputs and publishes diagnostics at 1 Hz, in every lifecycle state.
+    when it configures (with autostart, a bad params file fails the start, named); it
+    watches the publishers of its inputs and publishes diagnostics at 1 Hz, in every
+    lifecycle state.
 
-    Lifecycle: configure builds the core objects and creates the publishers (lifecycle
+    Lifecycle: configure checks the parameters (``ParameterSet.check``), builds the core
+    objects and creates the publishers (lifecycle
     publishers: they publish while active), subscriptions and timers (:meth:`_configure`);
     activate and deactivate switch the publishers and call :meth:`_activate` /
     :meth:`_deactivate`; cleanup and shutdown release what configure made. The callbacks of
@@ -84,6 +86,7 @@ class GraphNode(LifecycleNode):
         self.last_latency_ns = None
         self.configured = False
         self.active = False
+        self._configure_error = ''
         self._entities = []
         self.diag = Diagnostics(self, self._diagnostic_values)
         self.rejections = Rejections(self.throttle, self.diag.resolve)
@@ -93,7 +96,7 @@ class GraphNode(LifecycleNode):
         self._setup()
         if self.params['autostart']:
             if self.trigger_configure() != SUCCESS:
-                raise ValueError(self.diag.faults['lifecycle'][1])
+                raise ValueError(self._configure_error)
             self.trigger_activate()
 
     def _refuse_invalid_transitions(self):
@@ -214,9 +217,11 @@ class GraphNode(LifecycleNode):
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         try:
+            self.params.check()
             self._configure()
         except (ValueError, TypeError) + tuple(self.startup_errors) as err:
             self._release()
+            self._configure_error = str(err)
             self.diag.fault('lifecycle', ERROR, f'configure failed: {err}')
             self.get_logger().error(f'configure failed: {err}')
             return FAILURE

@@ -4,6 +4,12 @@ A node's ROS parameters: declared from the core's specs, validated by the core's
 rclpy enforces the declared type, range and read-only flag; the builder decides whether a
 complete set of values makes a valid core object. So a node accepts a change exactly when
 the builder accepts the node's values with it, and refuses it with the builder's reason.
+
+The values a node starts with (its params file, ``-p``) are checked when it configures,
+as a lifecycle node reads its parameters: one its spec refuses (as rclpy would, or not
+among a string's choices) is left at its default and remembered, so that configure fails
+with the reason (and ``ros2 param set`` can mend it before the next configure) instead of
+the process dying before a lifecycle manager sees it.
 """
 
 from __future__ import annotations
@@ -35,6 +41,11 @@ def descriptor(spec: P.ParamSpec) -> ParameterDescriptor:
     return d
 
 
+def _shown(value) -> str:
+    """Return a parameter value as a message shows it (None: a joint's own value unset)."""
+    return 'unset (the node-level value applies)' if value is None else repr(value)
+
+
 def joint_descriptor(spec: P.ParamSpec, joint: str) -> ParameterDescriptor:
     """
     Return the descriptor of a per-joint parameter ``<joint>.<name>``.
@@ -62,30 +73,31 @@ class ParameterSet:
     choices and cross-parameter rules such as r2 > 0 hold), else refused with the builder's
     reason and nothing changes. ``on_applied(names)`` runs after an accepted change. Every
     joint gets the per-joint parameters ``<joint>.<name>``, unset until given.
+
+    A start value its spec refuses is kept out (the default, or unset for a joint's) and
+    listed in ``start_errors`` until the parameter is set; :meth:`check` raises with every
+    reason, and then with the builder's. The joints (``joint_names``, ``joint_name``) decide
+    which parameters exist, so joints that cannot be told apart fail at once.
     """
 
     def __init__(self, node, node_kind: str, on_applied=None):
         self.node = node
         self.kind = node_kind
         self.specs = P.spec_map(node_kind)
+        self.start_errors = {}
         self.values = {}
         for spec in P.SPECS[node_kind]:
-            param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
-            self.values[spec.name] = param.value
+            self.values[spec.name] = self._declare(spec, spec.name, spec.default,
+                                                   descriptor(spec))
         self.joint_specs = {}
         for joint in P.joints_of(node_kind, self.values):
             for spec in P.SPECS[node_kind]:
                 if spec.per_joint:
                     name = f'{joint}.{spec.name}'
-                    param = node.declare_parameter(name, None, joint_descriptor(spec, joint))
-                    self.values[name] = param.value
                     self.joint_specs[name] = spec
-        for name, spec in self.joint_specs.items():
-            if self.values[name] is not None:
-                self.values[name] = spec.check(self.values[name], as_rclpy=True, name=name)
+                    self.values[name] = self._declare(spec, name, None,
+                                                      joint_descriptor(spec, joint))
         self._warn_unknown_overrides()
-        # the whole declared set must be valid (a bad params file fails at start, named)
-        builders.BUILDERS[node_kind](self.values)
         self.on_applied = on_applied
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._applied)
@@ -93,6 +105,44 @@ class ParameterSet:
 
     def __getitem__(self, name):
         return self.values[name]
+
+    def _declare(self, spec: P.ParamSpec, name: str, default, desc):
+        """
+        Declare a parameter and return its value.
+
+        A start value its spec refuses (what rclpy would refuse, and the choices of a
+        string, which rclpy does not know) is remembered in ``start_errors`` and the
+        parameter declared without it.
+        """
+        start = self._override(name)
+        if start is not None:
+            try:
+                spec.check(start, as_rclpy=True, name=name)
+            except ValueError as err:
+                self.start_errors[name] = str(err)
+                return self.node.declare_parameter(name, default, desc,
+                                                   ignore_override=True).value
+        return self.node.declare_parameter(name, default, desc).value
+
+    def check(self):
+        """
+        Raise ValueError with the reason unless the values make a valid core object.
+
+        The start values refused (``start_errors``) come first: the node runs on none of
+        them, and a read-only one needs a restart with a valid value.
+        """
+        if self.start_errors:
+            raise ValueError('; '.join(
+                f'{why} (the start value; {name} is '
+                + ('read-only: restart with a valid one)'
+                   if (self.specs.get(name) or self.joint_specs[name]).read_only
+                   else f'{_shown(self.values[name])} until set)')
+                for name, why in self.start_errors.items()))
+        builders.BUILDERS[self.kind](self.values)
+
+    def _override(self, name):
+        override = getattr(self.node, '_parameter_overrides', {}).get(name)
+        return None if override is None else override.value
 
     def _warn_unknown_overrides(self):
         """Warn about the params file's values for this node that no parameter takes."""
@@ -136,6 +186,7 @@ class ParameterSet:
         for p in parameters:
             if p.name in self.specs or p.name in self.joint_specs:
                 self.values[p.name] = p.value
+                self.start_errors.pop(p.name, None)
                 changed.append(p.name)
         if changed and self.on_applied is not None:
             self.on_applied(changed)
