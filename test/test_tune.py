@@ -28,16 +28,37 @@ def test_candidates_are_seeded_and_inside_the_declared_ranges(kind):
     _, c = T.candidates(kind, params, 64, seed=4)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert names == tuple(T.TUNED[kind]) and a.shape == (64, len(names))
-    specs = P.spec_map('observer')
     for j, name in enumerate(names):
         assert a[0, j] == params[name]                       # set 0: the untuned gains
         lo, hi = T.search_ranges(kind, params)[name]
         assert lo == params[name] / T.SPAN and hi == params[name] * T.SPAN
         assert (a[:, j] >= lo).all() and (a[:, j] <= hi).all()
-        assert (a[:, j] > specs[name].low).all()
         # a Latin hypercube: one draw in each of the 63 strata of log(gain)
         strata = np.floor((np.log(a[1:, j]) - np.log(lo)) / (np.log(hi) - np.log(lo)) * 63)
         assert sorted(strata.astype(int).tolist()) == list(range(63))
+
+
+def test_a_search_range_stays_inside_the_declared_range():
+    low = P.spec_map('observer')['ldob.k'].low
+    lo, hi = T.search_ranges('ldob', {'ldob.k': 3.0 * low})['ldob.k']
+    assert lo == low and hi == 3.0 * low * T.SPAN     # not below the declared minimum
+    names, gains = T.candidates('ldob', {'ldob.k': 3.0 * low}, 16, seed=0)
+    assert (gains >= low).all()
+
+
+def _tuned(best_gain, ranges):
+    return T.Tuned(kind='ldob', names=('ldob.k',), gains=np.array([[12.0], [best_gain]]),
+                   me=np.array([1.0, 0.5]), tv_ratio=np.array([1.0, 1.1]), best=1,
+                   chatter_bound=1.25, seconds=1.0, member_steps=2, ranges=ranges)
+
+
+@pytest.mark.parametrize('best_gain, at_edge', [(119.0, True), (1.21, True), (12.0, False),
+                                                (100.0, False)])
+def test_a_choice_at_the_edge_of_the_search_range_is_said(best_gain, at_edge):
+    r = _tuned(best_gain, {'ldob.k': (1.2, 120.0)})
+    assert (r.at_edge() == {'ldob.k': (1.2, 120.0)}) is at_edge
+    assert bool(r.summary()['at_search_edge']) is at_edge
+    assert ('at the edge of its search range' in tune_cli.report('x', {'ldob': r})) is at_edge
 
 
 @pytest.mark.parametrize('kind', ['ftdob', 'ldob', 'eso'])

@@ -98,6 +98,9 @@ def report(name: str, results: dict) -> str:
                   f'{s["feasible_sets"]} of {s["sets"]} sets within the bound',
                   f'    {s["sets"]} sets in {s["seconds"]:.1f} s: '
                   f'{s["member_steps_per_s"] / 1e6:.2f} M member-steps/s']
+        lines += [f'    note: {k} {s["gains"][k]:.6g} is at the edge of its search range '
+                  f'[{lo:.6g}, {hi:.6g}]: better gains may lie beyond it'
+                  for k, (lo, hi) in s['at_search_edge'].items()]
     return '\n'.join(lines)
 
 

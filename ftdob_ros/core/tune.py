@@ -46,6 +46,9 @@ SPAN = 10.0           # each gain searched over [g0 / SPAN, g0 SPAN] (a decade e
 CHATTER_BOUND = 1.25  # TV(u) of the tuned gains at most this times the untuned gains'
 SETS = 1000           # gain sets per observer type
 CHUNK = 250           # sets simulated at once (memory: steps x CHUNK per recorded signal)
+# a chosen gain this close to an edge of its search range (a fraction of the range's width
+# in log(gain)) is reported: the best gains may lie beyond the searched decade
+EDGE = 0.02
 
 
 class TuneError(ValueError):
@@ -65,6 +68,7 @@ class Tuned:
     chatter_bound: float
     seconds: float        # wall time of the simulations
     member_steps: int     # sets x samples simulated
+    ranges: dict          # {parameter: (low, high)} searched (search_ranges)
 
     @property
     def feasible(self) -> np.ndarray:
@@ -89,6 +93,21 @@ class Tuned:
                 best_me = self.me[i]
         return np.array(out, dtype=int)
 
+    def at_edge(self) -> dict:
+        """
+        Return {parameter: (low, high)} of the chosen gains at an edge of their range.
+
+        Within ``EDGE`` of the range's width in log(gain): there the search stopped at its
+        range rather than at the chattering bound or a least Me inside it.
+        """
+        out = {}
+        for name, value in self.best_params().items():
+            lo, hi = self.ranges[name]
+            width = math.log(hi / lo)
+            if min(math.log(value / lo), math.log(hi / value)) <= EDGE * width:
+                out[name] = (lo, hi)
+        return out
+
     def summary(self) -> dict:
         """Return the JSON-shaped figures of this observer's search."""
         b = self.best
@@ -97,7 +116,8 @@ class Tuned:
                 'untuned_me': float(self.me[0]), 'tv_ratio': float(self.tv_ratio[b]),
                 'chatter_bound': self.chatter_bound, 'sets': int(self.me.size),
                 'feasible_sets': int(self.feasible.sum()), 'seconds': self.seconds,
-                'member_steps_per_s': self.member_steps / self.seconds}
+                'member_steps_per_s': self.member_steps / self.seconds,
+                'at_search_edge': {k: list(v) for k, v in self.at_edge().items()}}
 
 
 def search_ranges(kind: str, observer_params: dict) -> dict:
@@ -197,6 +217,7 @@ def tune(node_params: dict, kind: str, *, duration_s: float, period_s: float,
         raise TuneError(f'chatter_bound must be >= 1 (the untuned gains must qualify), got '
                         f'{chatter_bound}')
     names, gains = candidates(kind, node_params['observer'], sets, seed)
+    ranges = search_ranges(kind, node_params['observer'])
     t0 = time.perf_counter()
     me, tv = evaluate(node_params, kind, names, gains, duration_s=duration_s,
                       period_s=period_s, cycles=cycles)
@@ -210,7 +231,7 @@ def tune(node_params: dict, kind: str, *, duration_s: float, period_s: float,
     steps = samples_in(to_ns(duration_s), builders.build_plant(node_params['plant'])[3])
     return Tuned(kind=kind, names=names, gains=gains, me=me, tv_ratio=ratio, best=best,
                  chatter_bound=chatter_bound, seconds=seconds,
-                 member_steps=gains.shape[0] * steps)
+                 member_steps=gains.shape[0] * steps, ranges=ranges)
 
 
 def with_gains(node_params: dict, gains: dict) -> dict:
