@@ -269,8 +269,8 @@ SCENARIOS = {
         '100 deg, |u| <= 10 V, 1 kHz, encoder, mismatch',
         math.radians(DC_MOTOR_AMPLITUDE_DEG), DC_MOTOR_INPUT_LIMIT, reference_hz=100.0,
         estimate_timing='freshest'),
-    # as before the hardware reading: x1d''' = 3100 rad/s^3, so the reference runs at the
-    # plant's rate (mean hold 0.5 ms) and the controller waits for the same stamp's estimate
+    # x1d''' = 3100 rad/s^3, so the reference runs at the plant's rate (mean hold 0.5 ms)
+    # and the controller waits for the same stamp's estimate
     'dc_motor_as_printed': _dc_motor(
         'dc_motor_as_printed', 'Section 5.2 as printed: DC motor (36), 100 rad, no input '
         'limit, 1 kHz, encoder, mismatch', 100.0, 0.0, reference_hz=1000.0,

@@ -16,6 +16,7 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy._rclpy_pybind11 import RCLError
 
+from ftdob_ros.nodes.diagnostics import ERROR
 from ftdob_ros.nodes.diagnostics import level_value
 
 SERVICE_WAIT_S = 30.0   # discovery of a node's services on a loaded host can take seconds
@@ -76,8 +77,8 @@ class ServiceTransitions:
         end = time.monotonic() + 1.0
         key = f'{self.monitor.namespace}/{name}'
         while time.monotonic() < end:
-            level, message = self.monitor.levels.get(key, (0, ''))
-            if level_value(level) >= 2 and message:
+            level, message = self.monitor.levels.get(key, (0, ''))   # (decoded by the monitor)
+            if level >= level_value(ERROR) and message:
                 return message
             self.session.spin(0.05)
         return 'see its log'
