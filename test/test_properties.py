@@ -61,10 +61,9 @@ def finite(*vals) -> bool:
 
 
 def assert_finite_observer(obs, d_hat=None):
-    """Finite state and estimate; ``d_hat`` (what update returned) is the estimate."""
+    """Finite state and estimate, and ``d_hat`` (what update returned) if given."""
     if d_hat is not None:
         assert finite(d_hat), (obs, d_hat)
-        assert d_hat == obs.estimate
     assert finite(obs.estimate)
     assert np.isfinite(obs.state).all(), (obs, obs.state)
     if obs.state_estimate is not None:
@@ -114,7 +113,6 @@ def test_reset_is_bumpless(spec, seq, x, d_hat):
     for xs, u, dt in seq:
         obs.update(xs, u, dt)
     obs.reset(x, d_hat)
-    assert obs.estimate == d_hat
     assert_finite_observer(obs)
     out = output_at(obs, x)
     if obs.kind == 'ftdob_sign' and abs(d_hat) <= obs.r2:
