@@ -145,6 +145,7 @@ def test_the_observer_takes_its_input_u_reliably_in_lockstep(make_node, source, 
     (('observer_type', 'bogus'), ('observer_type', 'eso')),       # a choice rclpy cannot see
     (('ftdob.r2', -1.0), ('ftdob.r2', 5.0)),                      # out of the declared range
     (('motor_joint.ldob.k', -3.0), ('motor_joint.ldob.k', 4.0)),  # a joint's own value
+    (('ftdob.r1', 7), ('ftdob.r1', 9.0)),                         # an int for a double
 ])
 def test_a_start_value_refused_fails_configure_until_it_is_set(make_node, start, fix):
     # as a lifecycle node: the process stays up, unconfigured, and says why
@@ -164,3 +165,15 @@ def test_a_read_only_start_value_refused_needs_a_restart(make_node):
     assert n.trigger_configure() == TransitionCallbackReturn.FAILURE
     assert 'restart' in n.diag.faults['lifecycle'][1]
     assert not n.set_parameters([Parameter('input_source', value='command')])[0].successful
+
+
+def test_a_start_set_the_builder_refuses_fails_configure_and_sim_time_still_holds(make_node):
+    # each value passes its spec; together they do not (rise time over half a period)
+    n = make_node(ReferenceNode, '-p', 'lockstep:=true', '-p', 'autostart:=false',
+                  '-p', 'reference_type:=smooth_square', '-p', 'frequency:=10.0',
+                  '-p', 'rise_time:=0.1')
+    assert n.get_parameter('use_sim_time').value is True   # lockstep: it follows /clock
+    assert n.trigger_configure() == TransitionCallbackReturn.FAILURE
+    assert 'rise_time' in n.diag.faults['lifecycle'][1]
+    assert n.set_parameters([Parameter('rise_time', value=0.01)])[0].successful
+    assert n.trigger_configure() == TransitionCallbackReturn.SUCCESS

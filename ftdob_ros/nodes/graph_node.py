@@ -96,7 +96,7 @@ class GraphNode(LifecycleNode):
         self._setup()
         if self.params['autostart']:
             if self.trigger_configure() != SUCCESS:
-                raise ValueError(self._configure_error)
+                raise ValueError(self._configure_error or 'configure failed (see the log)')
             self.trigger_activate()
 
     def _refuse_invalid_transitions(self):
@@ -219,8 +219,10 @@ class GraphNode(LifecycleNode):
         try:
             self.params.check()
             self._configure()
-        except (ValueError, TypeError) + tuple(self.startup_errors) as err:
+        except Exception as err:  # noqa: BLE001 - a refused configure says why, whatever it is
             self._release()
+            if not isinstance(err, (ValueError, TypeError) + tuple(self.startup_errors)):
+                err = f'{type(err).__name__}: {err}'   # (an invalid topic name, ...)
             self._configure_error = str(err)
             self.diag.fault('lifecycle', ERROR, f'configure failed: {err}')
             self.get_logger().error(f'configure failed: {err}')

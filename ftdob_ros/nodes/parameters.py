@@ -114,10 +114,16 @@ class ParameterSet:
         string, which rclpy does not know) is remembered in ``start_errors`` and the
         parameter declared without it.
         """
-        start = self._override(name)
-        if start is not None:
+        overrides = self._overrides()
+        if name in overrides:
+            start = overrides[name].value
             try:
-                spec.check(start, as_rclpy=True, name=name)
+                if start is None and default is not None:
+                    # rclpy reads `[]` or `~` as a value without a type
+                    raise ValueError(f'{name} needs a value of type {spec.type_name}, got '
+                                     'none (an empty list has no type for rclpy)')
+                if start is not None:
+                    spec.check(start, as_rclpy=True, name=name)
             except ValueError as err:
                 self.start_errors[name] = str(err)
                 return self.node.declare_parameter(name, default, desc,
@@ -140,13 +146,13 @@ class ParameterSet:
                 for name, why in self.start_errors.items()))
         builders.BUILDERS[self.kind](self.values)
 
-    def _override(self, name):
-        override = getattr(self.node, '_parameter_overrides', {}).get(name)
-        return None if override is None else override.value
+    def _overrides(self) -> dict:
+        """Return the start values of the node's parameters (rclpy's, at start)."""
+        return getattr(self.node, '_parameter_overrides', {})
 
     def _warn_unknown_overrides(self):
         """Warn about the params file's values for this node that no parameter takes."""
-        overrides = getattr(self.node, '_parameter_overrides', {})   # (rclpy's, at start)
+        overrides = self._overrides()
         for name in sorted(overrides):
             if name in self.values or name.startswith(_RCLPY_OWNED):
                 continue
@@ -157,6 +163,8 @@ class ParameterSet:
                 f'ignored (joints: {", ".join(P.joints_of(self.kind, self.values))})')
 
     def _validate(self, parameters) -> SetParametersResult:
+        if not any(p.name in self.specs or p.name in self.joint_specs for p in parameters):
+            return SetParametersResult(successful=True)   # not ours (use_sim_time, ...)
         candidate = dict(self.values)
         for p in parameters:
             spec = self.specs.get(p.name) or self.joint_specs.get(p.name)
