@@ -135,6 +135,16 @@ def test_sf_is_evaluated_once_per_record_and_window(recipe, monkeypatch):
     assert [c[2] for c in calls] == [w, 0.5 * w, 2.0 * w]
 
 
+def test_windows_that_hold_the_same_samples_are_said_and_add_nothing():
+    # at 50 Hz the 10, 20 and 40 ms windows all average one difference either side
+    params, run = _simulate(rate_hz=50.0)
+    result = core.identify([_record(run)])
+    assert not result.sf_sensitivity.any()
+    assert sum('is the same as on the 20 ms one' in n for n in result.notes) == 2
+    half = (result.ci95[:, 1] - result.ci95[:, 0]) / 2.0
+    assert (half > 0.0).all()   # the statistical part is all there is
+
+
 def test_a_gap_is_longer_than_the_longest_step_a_plant_integrates():
     # a stalled realtime plant integrates up to MAX_STEP_SAMPLES periods as one step (its
     # next state's effort covers them); anything longer is time it did not simulate
@@ -280,7 +290,7 @@ def test_command_writes_the_estimates_and_an_overlay(recipe, tmp_path, capsys):
     out, js = tmp_path / 'identified.yaml', tmp_path / 'identified.json'
     assert cli.main(['identify', str(path), '--json', str(js), '--out', str(out)]) == 0
     text = capsys.readouterr().out
-    assert 'theta1' in text and '95 % interval' in text
+    assert 'theta1' in text and '95 % interval' in text and 'of it, S_f window' in text
     joint = P.DEFAULT_JOINT
     got = json.loads(js.read_text())
     assert list(got) == [joint]

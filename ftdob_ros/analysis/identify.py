@@ -177,6 +177,8 @@ def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
 
     Raises
     ------
+    ValueError
+        ``runs`` is not an integer >= 1.
     IdentifyError
         A run cannot be identified.
 

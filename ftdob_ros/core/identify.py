@@ -41,14 +41,11 @@ consistent under any correlation shorter than a block, and honest about having o
 independent pieces. It does not hold the bias of evaluating S_f on a smoothed speed: an
 encoder's speed must be averaged before S_f can be taken of it, and the average moves the
 switch of S_f at each reversal by an amount the input's quantisation-driven ripple shapes,
-so the error is correlated with the regressors. On the simulated excitation run that bias
-grows with the window and changes sign inside [W / 2, 2 W] around ``VELOCITY_WINDOW_S`` = W,
-and at W it is about two thirds of the statistical half-width of theta1, so the
-statistical interval alone missed the truth in a third of the runs. Each interval
-therefore adds to the statistical half-width the sensitivity to that choice: the largest
-change of the estimate when the window is halved or doubled (a bound on a systematic
-error, added linearly as such). ``ftdob identify --coverage N`` measures how often the
-intervals hold the simulated motor's theta.
+so the error is correlated with the regressors, and it depends on the window's length.
+Each interval therefore adds to the statistical half-width the sensitivity to that choice:
+the largest change of the estimate when the window ``VELOCITY_WINDOW_S`` is halved or
+doubled, taken as the size of a systematic error and added linearly as one. ``ftdob
+identify --coverage N`` measures how often the intervals hold the simulated motor's theta.
 
 References
 ----------
@@ -181,8 +178,9 @@ class Identification:
     coulomb : Coulomb
         The S_f the regression used.
     sf_sensitivity : ndarray (p,)
-        The largest change of each estimate when the velocity window of S_f is halved or
-        doubled (0 where not measured), part of ``ci95``.
+        The largest change of each estimate when the velocity window of S_f (and so the
+        standstill test on it) is halved or doubled (0 where not measured, with a note),
+        part of ``ci95``.
     notes : list of str
         What was left out, and why.
 
@@ -197,7 +195,7 @@ class Identification:
     condition: float
     bandwidth: float
     coulomb: Coulomb
-    sf_sensitivity: np.ndarray = None
+    sf_sensitivity: np.ndarray
     notes: list = field(default_factory=list)
 
     def __getitem__(self, name: str) -> float:
@@ -419,19 +417,26 @@ def identify(records, *, coulomb: Coulomb | None = None, bias: bool = False,
     checked = [_check_record(rec, i) for i, rec in enumerate(records)]
     _check_input(np.concatenate([c[3] for c in checked]))
     names = THETA_NAMES + ((BIAS_NAME,) if bias else ())
-    result = _fit(names, records, checked, coulomb, bias, bandwidth, VELOCITY_WINDOW_S,
-                  check_motion=True)
-    # the bias of the window S_f is evaluated on is bounded by what halving or doubling it
+    s_f = [measured_sf(c[0], c[2], coulomb) for c in checked]
+    result = _fit(names, records, checked, s_f, bias, bandwidth, coulomb, check_motion=True)
+    # the error of the window S_f is evaluated on is taken as what halving or doubling it
     # changes (module docstring); it widens the statistical interval, added linearly
     sensitivity = np.zeros(len(names))
     for window in (0.5 * VELOCITY_WINDOW_S, 2.0 * VELOCITY_WINDOW_S):
+        other = [measured_sf(c[0], c[2], coulomb, window) for c in checked]
+        if all(np.array_equal(a, b, equal_nan=True) for a, b in zip(other, s_f)):
+            # (a slow sample rate: both windows hold the same samples)
+            result.notes.append(f'S_f on a {1e3 * window:g} ms velocity window is the same as '
+                                f'on the {1e3 * VELOCITY_WINDOW_S:g} ms one at this sample '
+                                'rate: the intervals have no sensitivity from it')
+            continue
         try:
-            other = _fit(names, records, checked, coulomb, bias, bandwidth, window)
+            refit = _fit(names, records, checked, other, bias, bandwidth, coulomb)
         except IdentificationError as err:
             result.notes.append(f'S_f on a {1e3 * window:g} ms velocity window: not '
                                 f'identified ({err}); the intervals leave that window out')
             continue
-        sensitivity = np.maximum(sensitivity, np.abs(other.theta - result.theta))
+        sensitivity = np.maximum(sensitivity, np.abs(refit.theta - result.theta))
     result.sf_sensitivity = sensitivity
     result.ci95 = result.ci95 + np.column_stack([-sensitivity, sensitivity])
     for name, value, (lo, hi) in zip(names, result.theta, result.ci95):
@@ -443,10 +448,9 @@ def identify(records, *, coulomb: Coulomb | None = None, bias: bool = False,
     return result
 
 
-def _fit(names, records, checked, coulomb, bias, bandwidth, window_s, *,
+def _fit(names, records, checked, s_f, bias, bandwidth, coulomb, *,
          check_motion=False) -> Identification:
-    """Return the estimate with its statistical intervals, S_f on a ``window_s`` velocity."""
-    s_f = [measured_sf(c[0], c[2], coulomb, window_s) for c in checked]
+    """Return the estimate with its statistical intervals, for S_f of each record."""
     still = [standstill(f) for f in s_f]
     if check_motion:
         _check_motion(np.concatenate(still),
@@ -568,4 +572,4 @@ def _estimate(names, y, phi, cluster, groups, bandwidth, coulomb, notes):
             'the input moves the motor too little above the noise')
     return Identification(names=tuple(names), theta=theta, ci95=ci, fit_r2=r2, samples=rows,
                           blocks=groups, condition=condition, bandwidth=float(bandwidth),
-                          coulomb=coulomb, notes=notes)
+                          coulomb=coulomb, sf_sensitivity=np.zeros(len(names)), notes=notes)
