@@ -61,6 +61,13 @@ def test_a_choice_at_the_edge_of_the_search_range_is_said(best_gain, at_edge):
     assert ('at the edge of its search range' in tune_cli.report('x', {'ldob': r})) is at_edge
 
 
+def test_an_edge_that_is_the_declared_limit_is_called_so():
+    low = P.spec_map('observer')['ldob.k'].low
+    r = _tuned(1.01 * low, {'ldob.k': (low, 30.0 * low)})
+    text = tune_cli.report('x', {'ldob': r})
+    assert "the parameter's declared limit" in text and 'may lie beyond' not in text
+
+
 @pytest.mark.parametrize('kind', ['ftdob', 'ldob', 'eso'])
 def test_each_set_of_the_batch_is_the_single_run_of_its_gains(kind):
     params = SC.node_params(kind)

@@ -16,6 +16,7 @@ import sys
 
 from ftdob_ros.core import builders
 from ftdob_ros.core import metrics as M
+from ftdob_ros.core import params as P
 from ftdob_ros.core import tune as T
 from ftdob_ros.core.scenarios import COMPARED
 from ftdob_ros.core.scenarios import get_scenario
@@ -99,9 +100,18 @@ def report(name: str, results: dict) -> str:
                   f'    {s["sets"]} sets in {s["seconds"]:.1f} s: '
                   f'{s["member_steps_per_s"] / 1e6:.2f} M member-steps/s']
         lines += [f'    note: {k} {s["gains"][k]:.6g} is at the edge of its search range '
-                  f'[{lo:.6g}, {hi:.6g}]: better gains may lie beyond it'
+                  f'[{lo:.6g}, {hi:.6g}]: ' + _beyond(k, lo, hi, s['gains'][k])
                   for k, (lo, hi) in s['at_search_edge'].items()]
     return '\n'.join(lines)
+
+
+def _beyond(name: str, lo: float, hi: float, value: float) -> str:
+    """Say what lies beyond the edge a chosen gain is at: more gains, or the declared limit."""
+    spec = P.spec_map('observer')[name]
+    edge, limit = (lo, spec.low) if value / lo < hi / value else (hi, spec.high)
+    if limit is not None and edge == limit:
+        return f"that edge is the parameter's declared limit {limit:g}"
+    return 'better gains may lie beyond it'
 
 
 def front_figure(result: T.Tuned, path, *, title: str) -> Path:

@@ -40,8 +40,8 @@ from ftdob_ros.core.timebase import samples_in
 from ftdob_ros.core.timebase import to_ns
 
 # the parameters searched per observer type: the gains it has (none has no gains)
-TUNED = {kind: names for kind in obs.OBSERVER_TYPES
-         if (names := builders.observer_gain_parameters(kind))}
+TUNED = {kind: names for kind, names in ((k, builders.observer_gain_parameters(k))
+                                         for k in obs.OBSERVER_TYPES) if names}
 SPAN = 10.0           # each gain searched over [g0 / SPAN, g0 SPAN] (a decade either way)
 CHATTER_BOUND = 1.25  # TV(u) of the tuned gains at most this times the untuned gains'
 SETS = 1000           # gain sets per observer type
