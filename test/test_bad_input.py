@@ -24,6 +24,7 @@ pytestmark = pytest.mark.graph
 
 NAN, INF = math.nan, math.inf
 MARK = 'bad_input_test'  # frame_id of the injected messages, to tell them from the graph's
+PACE_S = 0.003           # between two injected messages: a plant sample and a half at 500 Hz
 
 
 def joint_state(stamp_ns, name=('motor_joint',), position=(0.0,), velocity=(0.0,),
@@ -57,6 +58,12 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
     def spin_for(seconds):
         probe.spin_for(seconds, check=g.check_alive)
 
+    def send(pub, msg):
+        # one at a time: the nodes' realtime inputs are best effort and keep the newest few
+        # (qos.RECENT, qos.LATEST), so a burst would overwrite its own first messages
+        pub.publish(msg)
+        spin_for(PACE_S)
+
     # the graph's subscribers of each topic, and the recorder (DDS discovery on a loaded
     # host can take seconds: a message sent before the match is lost)
     subscribers = {pub_state: 3, pub_cmd: 2, pub_ref: 2, pub_est: 2}
@@ -81,24 +88,24 @@ def test_bad_messages_are_rejected_and_nodes_stay_up(tmp_path, domain_id):
                 joint_state(t + 1_000_000),                # fine, but a second publisher
             ]
             for m in bad_states:
-                pub_state.publish(m)
-            pub_cmd.publish(joint_state(t, effort=(NAN,)))
-            pub_cmd.publish(joint_state(t, name=('wrong_joint',), effort=(5.0,)))
-            pub_cmd.publish(joint_state(t, effort=()))
+                send(pub_state, m)
+            send(pub_cmd, joint_state(t, effort=(NAN,)))
+            send(pub_cmd, joint_state(t, name=('wrong_joint',), effort=(5.0,)))
+            send(pub_cmd, joint_state(t, effort=()))
             bad_ref = JointTrajectory()
             bad_ref.header.frame_id = MARK
             bad_ref.header.stamp.sec, bad_ref.header.stamp.nanosec = divmod(t, 10**9)
             bad_ref.points = [JointTrajectoryPoint(positions=[NAN], velocities=[0.0],
                                                    accelerations=[0.0])]
-            pub_ref.publish(bad_ref)
+            send(pub_ref, bad_ref)
             empty = JointTrajectory()
             empty.header.frame_id = MARK
-            pub_ref.publish(empty)                        # no points
+            send(pub_ref, empty)                          # no points
             est = AccelStamped()
             est.header.stamp = bad_ref.header.stamp
             est.header.frame_id = MARK
             est.accel.angular.z = INF
-            pub_est.publish(est)
+            send(pub_est, est)
             spin_for(0.1)
         # the counts: a status each node sent at least a diagnostics period (1 s) after the
         # last bad message
