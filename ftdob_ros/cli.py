@@ -134,6 +134,9 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_identify(args) -> int:
+    if args.coverage is not None:
+        from ftdob_ros.analysis.identify_coverage import main_coverage
+        return main_coverage(args)
     from ftdob_ros.analysis.identify import main_identify
     return main_identify(args)
 

@@ -57,7 +57,7 @@ class JointRecords:
         self.notes: list[str] = []
 
 
-def _records(runs: list, input_source: str, *, source: str, name: str) -> list:
+def run_records(runs: list, input_source: str, *, source: str, name: str) -> list:
     """
     Return [(namespace, joint, several, Record, notes)] of the runs of one input.
 
@@ -105,7 +105,7 @@ def load_records(path, *, input_source: str = 'effort') -> list:
         runs = load_series(path)
     except AnalyzeError as err:
         raise IdentifyError(str(err)) from err
-    return _records(runs, input_source, source=str(path), name=Path(path).name)
+    return run_records(runs, input_source, source=str(path), name=Path(path).name)
 
 
 def collect(paths, *, joint: str | None = None, input_source: str = 'effort') -> dict:
@@ -157,75 +157,7 @@ def identify_joint(group: JointRecords, *, bias: bool = False, coulomb: Coulomb 
     return result
 
 
-def coverage(runs: int, *, input_source: str = 'effort', bias: bool = False,
-             coulomb: Coulomb | None = None, bandwidth: float = core.BANDWIDTH) -> dict:
-    """
-    Return how often the 95 % intervals hold the truth, over ``runs`` simulated recipes.
-
-    The excitation run (``excitation.excitation_params``: the simulated dc_motor plant with its
-    actual parameters) is simulated offline with the load-noise seeds 1..``runs`` (seed 1
-    is config/identify.yaml's), and each run is identified as a recorded one is.
-
-    Returns
-    -------
-    dict
-        {theta name: {'true', 'mean_relative_error', 'max_relative_error',
-        'mean_half_width', 'covered', 'runs'}}: the plant's theta (``excitation.true_theta``),
-        the mean of estimate / true - 1 (the bias of the method on this motor), the
-        largest |estimate / true - 1|, the mean half-width of the intervals relative to
-        the truth, and how many of the intervals held the true value.
-
-    Raises
-    ------
-    ValueError
-        ``runs`` is not an integer >= 1.
-    IdentifyError
-        A run cannot be identified.
-
-    """
-    from ftdob_ros.analysis.series import from_sim
-    from ftdob_ros.core.scenarios import simulate_params
-
-    if not (isinstance(runs, int) and runs >= 1):
-        raise ValueError(f'runs must be an integer >= 1, got {runs!r}')
-    params = excitation.excitation_params()
-    truth = excitation.true_theta(P.check_types('plant', params['plant']))
-    out = {n: {'true': truth[n], 'mean_relative_error': 0.0, 'max_relative_error': 0.0,
-               'mean_half_width': 0.0, 'covered': 0, 'runs': runs} for n in core.THETA_NAMES}
-    for seed in range(1, runs + 1):
-        params['plant']['load_torque'] = excitation.excitation_load(seed)
-        result = simulate_params(params, excitation.EXCITATION_DURATION_S)
-        group = JointRecords('', result.meta['joint_name'], several=False)
-        for *_, rec, notes in _records([from_sim(result)], input_source,
-                                       source=f'seed {seed}', name=f'seed {seed}'):
-            group.records.append(rec)
-            group.notes += notes
-        r = identify_joint(group, bias=bias, coulomb=coulomb, bandwidth=bandwidth)
-        for n, fig in out.items():
-            lo, hi = r.interval(n)
-            error = r[n] / truth[n] - 1.0
-            fig['mean_relative_error'] += error / runs
-            fig['max_relative_error'] = max(fig['max_relative_error'], abs(error))
-            fig['mean_half_width'] += 0.5 * (hi - lo) / truth[n] / runs
-            fig['covered'] += int(lo <= truth[n] <= hi)
-    return out
-
-
-def coverage_report(figures: dict) -> str:
-    """Return the text of :func:`coverage`: per parameter the truth, the error, the hits."""
-    runs = next(iter(figures.values()))['runs']
-    lines = [f'{PROG} --coverage {runs}: the excitation run of {RECIPE_FILE}, simulated with '
-             f'load-noise seeds 1..{runs}, identified each']
-    rows = [('parameter', 'true', 'mean error', 'largest error', 'mean half-width',
-             '95 % intervals holding it')]
-    rows += [(n, f'{f["true"]:.6g}', f'{100.0 * f["mean_relative_error"]:+.3g} %',
-              f'{100.0 * f["max_relative_error"]:.3g} %',
-              f'{100.0 * f["mean_half_width"]:.3g} %', f'{f["covered"]} of {f["runs"]}')
-             for n, f in figures.items()]
-    return '\n'.join(lines + _table(rows, left=(0, 5)))
-
-
-def _table(rows: list, *, left: tuple) -> list:
+def table_lines(rows: list, *, left: tuple) -> list:
     """Return the lines of a table indented by two: a header row, a rule, the rows."""
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = []
@@ -257,7 +189,7 @@ def report(results: dict) -> str:
             rel = [_relative(x, value, name) for x in ((hi - lo) / 2.0, r.sf_sensitivity[i])]
             rows.append((name, f'{value:.6g}', f'[{lo:.6g}, {hi:.6g}]', *rel,
                          core.UNITS[name]))
-        lines += _table(rows, left=(0, 5))
+        lines += table_lines(rows, left=(0, 5))
         lines += [f'  note: {n}' for n in r.notes]
     return '\n'.join(lines)
 
@@ -354,8 +286,17 @@ def excitation_yaml() -> str:
     return dump_params(excitation.excitation_params(), header=header)
 
 
-def _error(text: str) -> None:
+def print_error(text: str) -> None:
+    """Say ``text`` on stderr, as the command's error."""
     print(f'{PROG}: {text}', file=sys.stderr)
+
+
+def fit_options(args) -> tuple:
+    """Return (S_f, SVF bandwidth) of the command line; None takes the nominal model's."""
+    nominal = P.defaults('observer')
+    coulomb = Coulomb(args.coulomb or nominal['nominal.coulomb'],
+                      args.coulomb_slope or nominal['nominal.coulomb_slope'])
+    return coulomb, args.bandwidth or core.BANDWIDTH
 
 
 def main_identify(args) -> int:
@@ -366,9 +307,9 @@ def main_identify(args) -> int:
     ----------
     args : argparse.Namespace
         ``paths``, ``joint``, ``out``, ``json``, ``bias``, ``coulomb``, ``coulomb_slope``,
-        ``bandwidth``, ``input`` and ``coverage`` as the ``identify`` subcommand of
-        :mod:`ftdob_ros.cli` defines them; None takes the default (the nominal model's S_f,
-        ``core.BANDWIDTH``). ``coverage`` N runs :func:`coverage` instead of reading inputs.
+        ``bandwidth`` and ``input`` as the ``identify`` subcommand of :mod:`ftdob_ros.cli`
+        defines them; None takes the default (the nominal model's S_f,
+        ``core.BANDWIDTH``). ``--coverage`` is :mod:`ftdob_ros.analysis.identify_coverage`.
 
     Returns
     -------
@@ -379,19 +320,14 @@ def main_identify(args) -> int:
     """
     import json
 
-    nominal = P.defaults('observer')
-    coulomb = Coulomb(args.coulomb or nominal['nominal.coulomb'],
-                      args.coulomb_slope or nominal['nominal.coulomb_slope'])
-    bandwidth = args.bandwidth or core.BANDWIDTH
-    if args.coverage is not None:
-        return _main_coverage(args, coulomb, bandwidth)
+    coulomb, bandwidth = fit_options(args)
     if not args.paths:
-        _error('give the runs to identify (BAG or .npz), or --coverage N')
+        print_error('give the runs to identify (BAG or .npz), or --coverage N')
         return 2
     try:
         groups = collect(args.paths, joint=args.joint, input_source=args.input)
     except IdentifyError as err:
-        _error(str(err))
+        print_error(str(err))
         return 2
     results, failed = {}, 0
     for key, group in groups.items():
@@ -399,7 +335,7 @@ def main_identify(args) -> int:
             results[key] = identify_joint(group, bias=args.bias, coulomb=coulomb,
                                           bandwidth=bandwidth)
         except IdentifyError as err:
-            _error(f'{key}: {err}')
+            print_error(f'{key}: {err}')
             failed += 1
     if not results:
         return 2
@@ -412,7 +348,7 @@ def main_identify(args) -> int:
         try:
             text = overlay_yaml(results, groups)
         except IdentifyError as err:
-            _error(str(err))
+            print_error(str(err))
             return 2
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text)
@@ -420,24 +356,3 @@ def main_identify(args) -> int:
               f'(ftdob bringup --params MAIN {args.out}; ros2 run ... --params-file MAIN '
               f'--params-file {args.out})')
     return 1 if failed else 0
-
-
-def _main_coverage(args, coulomb: Coulomb, bandwidth: float) -> int:
-    """Run ``ftdob identify --coverage N``: the report, and the figures to ``--json``."""
-    import json
-
-    if args.paths or args.out or args.joint:
-        _error('--coverage simulates its own runs: give no inputs, --out or --joint')
-        return 2
-    try:
-        figures = coverage(args.coverage, input_source=args.input, bias=args.bias,
-                           coulomb=coulomb, bandwidth=bandwidth)
-    except (IdentifyError, ValueError) as err:   # ValueError: N < 1
-        _error(str(err))
-        return 2
-    print(coverage_report(figures))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(figures, indent=2) + '\n')
-        print(f'figures written to {args.json}')
-    return 0
