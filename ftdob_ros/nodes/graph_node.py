@@ -41,13 +41,12 @@ class GraphNode(LifecycleNode):
     lifecycle state.
 
     Lifecycle: configure checks the parameters (``ParameterSet.check``), builds the core
-    objects and creates the publishers (lifecycle
-    publishers: they publish while active), subscriptions and timers (:meth:`_configure`);
-    activate and deactivate switch the publishers and call :meth:`_activate` /
-    :meth:`_deactivate`; cleanup and shutdown release what configure made. The callbacks of
-    :meth:`subscription` and :meth:`timer` run only while ``active``. With ``autostart``
-    (the default) the node configures and activates itself, so ``ros2 run`` alone brings
-    it to active.
+    objects and creates the publishers (lifecycle publishers: they publish while active),
+    subscriptions and timers (:meth:`_configure`); activate and deactivate switch the
+    publishers and call :meth:`_activate` / :meth:`_deactivate`; cleanup and shutdown
+    release what configure made. The callbacks of :meth:`subscription` and :meth:`timer`
+    run only while ``active``. With ``autostart`` (the default) the node configures and
+    activates itself, so ``ros2 run`` alone brings it to active.
 
     Subclasses set ``kind`` (node name and parameter set), ``inputs`` (topics whose
     publishers are watched; ``input_topics()`` if they depend on the parameters), and
