@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 # a reference whose start-up is interrupted as SIGINT's handler interrupts it, between two
 # of its autostart transitions; run as a process, as a node runs
 STOPPED_WHILE_STARTING = """
@@ -44,3 +46,39 @@ def test_a_configure_refused_at_autostart_exits_2_with_its_reason(domain_id):
         line, = [ln for ln in out.stdout.splitlines() if 'invalid configuration' in ln]
         assert reason in line, line
         assert 'Traceback' not in out.stdout + out.stderr
+
+
+# a SIGINT (or, for the recorder, a SIGTERM) that comes while the process starts, before
+# rclpy's handlers exist; the node must stop, not run on with the signal lost
+SIGNALLED_BEFORE_INIT = """
+import os
+import signal
+import sys
+
+import rclpy
+from ftdob_ros.nodes.recorder import RecorderNode
+from ftdob_ros.nodes.reference import ReferenceNode
+from ftdob_ros.nodes.spin import spin_node
+
+init = rclpy.init
+
+
+def signalled_init(*args, **kwargs):
+    os.kill(os.getpid(), getattr(signal, sys.argv[2]))
+    return init(*args, **kwargs)
+
+
+rclpy.init = signalled_init
+node = RecorderNode if sys.argv[1] == 'recorder' else ReferenceNode
+raise SystemExit(spin_node(node, ['--ros-args', '-p', 'lockstep:=false',
+                                  '-p', f'output:={sys.argv[3]}']))
+"""
+
+
+@pytest.mark.parametrize('kind, sig', [('reference', 'SIGINT'), ('recorder', 'SIGINT'),
+                                       ('recorder', 'SIGTERM')])
+def test_a_signal_while_the_process_starts_stops_it(domain_id, tmp_path, kind, sig):
+    out = subprocess.run([sys.executable, '-c', SIGNALLED_BEFORE_INIT, kind, sig,
+                          str(tmp_path / 'bag')], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert 'Traceback' not in out.stdout + out.stderr

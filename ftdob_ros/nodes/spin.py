@@ -53,16 +53,18 @@ def spin_forever(executor, should_stop=lambda: False, log=None):
                 log.error(f'callback failed: {type(err).__name__}: {err}')
 
 
-def quiet_interrupts():
+def note_interrupts(stop: list, signals=(signal.SIGINT,)):
     """
-    Let SIGINT stop the node through rclpy only (call before rclpy.init).
+    Let ``signals`` only be noted in ``stop`` (call before rclpy.init).
 
     rclpy's handler shuts the context down and then calls the previous Python handler; the
     default one raises KeyboardInterrupt wherever the main thread is, which inside a C++
-    callback of the EventsExecutor aborts the process. A no-op handler avoids that; the
-    spin loop sees the shutdown and returns.
+    callback of the EventsExecutor aborts the process. This one appends the signal to
+    ``stop``, so one that comes before rclpy's handlers exist (while the process imports
+    and initialises) stops the node too instead of being lost.
     """
-    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    for sig in signals:
+        signal.signal(sig, lambda signum, frame: stop.append(signum))
 
 
 def spin_node(node_class, args=None) -> int:
@@ -72,21 +74,24 @@ def spin_node(node_class, args=None) -> int:
     rclpy's own signal handlers turn both SIGINT and SIGTERM into a clean shutdown (exit
     code 0), unless the class sets ``own_signals``: then SIGINT/SIGTERM only stop the spin
     and the node's ``drain(executor)`` runs before ``shutdown()`` (the recorder empties its
-    queues into the bag). A configuration error (an invalid parameter in the params file,
-    or one of the class's ``startup_errors``) is reported in one line with exit code 2; a
-    failing ``shutdown()`` gives exit code 1.
+    queues into the bag). A signal before the node exists is a clean stop too. A
+    configuration error (an invalid parameter in the params file, or one of the class's
+    ``startup_errors``) is reported in one line with exit code 2; a failing ``shutdown()``
+    gives exit code 1. The executor is shut down before the node is destroyed, so that it
+    lets go of the node's callbacks while their handles and the context are still valid.
     """
     stop = []
     if node_class.own_signals:
+        note_interrupts(stop, (signal.SIGINT, signal.SIGTERM))
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda signum, frame: stop.append(signum))
     else:
-        quiet_interrupts()
+        note_interrupts(stop)
         rclpy.init(args=args)
-    node = None
+    node = executor = None
     code = 0
     try:
+        if stop:
+            return 0   # stopped while it started: nothing to run
         node = node_class()
         executor = make_executor()
         executor.add_node(node)
@@ -105,6 +110,8 @@ def spin_node(node_class, args=None) -> int:
               flush=True)
         code = 2
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             try:
                 node.shutdown()
