@@ -202,7 +202,9 @@ def run_composed(run: Run):
             for _ in range(5):
                 session.spin(0.02)
         finally:
-            # every node made is shut down (the recorder closes its bag) whatever happened
+            # every node made is shut down (the recorder closes its bag) whatever happened,
+            # after the executor has let go of their callbacks (spin.spin_node)
+            session.executor.shutdown()
             for name in [n for n in STOP_ORDER if n in nodes]:
                 try:
                     nodes[name].shutdown()

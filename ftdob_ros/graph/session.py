@@ -96,7 +96,7 @@ class Session:
         launcher.use_transport_profile(os.environ)
         self._set_env = {k: os.environ.get(k) for k in ENV_KEYS}
         self.context = Context()
-        self.monitor = None
+        self.monitor = self.executor = None
         self._old = {}
         try:
             rclpy.init(args=self.args, context=self.context, domain_id=self.domain,
@@ -120,6 +120,8 @@ class Session:
         for s, h in self._old.items():
             signal.signal(s, h)
         self._old = {}
+        if self.executor is not None:
+            self.executor.shutdown()   # before its nodes go (spin.spin_node says why)
         if self.monitor is not None:
             self.monitor.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
