@@ -30,7 +30,6 @@ from ftdob_ros.core.scenarios import SIX_MOTORS
 from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
 from ftdob_ros.graph import config
 from ftdob_ros.graph.graph_params import apply_overrides
-from graph_helpers import run_graph
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPE = ROOT / 'config' / 'identify.yaml'
@@ -420,32 +419,3 @@ def test_coverage_identifies_simulated_recipes(tmp_path, capsys):
     assert 'runs must be an integer >= 1, got 0' in capsys.readouterr().err
     assert cli.main(['identify']) == 2
     assert 'or --coverage N' in capsys.readouterr().err
-
-
-# -- the graph -------------------------------------------------------------------------------
-
-def _recipe_sets() -> list:
-    """--set overrides that turn dc_motor's graph into the recipe's (every value compared)."""
-    base = config.scenario_node_params('dc_motor', 'none')
-    recipe = excitation.excitation_params()
-    sets = []
-    for node, params in recipe.items():
-        want, have = P.check_types(node, params), P.check_types(node, base[node])
-        sets += [f'{node}.{k}={json.dumps(v)}' for k, v in want.items() if have.get(k) != v
-                 and k != 'duration_s']
-    return sets
-
-
-@pytest.mark.graph
-def test_graph_bag_identifies_as_the_offline_run(tmp_path, domain_id, recipe):
-    params, run = recipe
-    # one process (compose) runs the same node code as the executables, faster on two cores
-    _, series = run_graph(tmp_path, domain_id, scenario='dc_motor', observer='none',
-                          duration=excitation.EXCITATION_DURATION_S, compose=True,
-                          sets=_recipe_sets())
-    assert np.array_equal(series.position, run.y[:, 0])
-    groups = analysis.collect([tmp_path / 'bag'])
-    graph = analysis.identify_joint(groups[P.DEFAULT_JOINT])
-    offline = core.identify([_record(run)])
-    assert graph.as_dict() == offline.as_dict()   # bit for bit
-    _assert_recovered(graph, _truth(params))

@@ -1,9 +1,10 @@
 """
 The README's worked example "Your own motor", command by command, on the simulated motor.
 
-Record the excitation run through the graph, identify the motor from the bag, tune the
-observer's gains on the identified model, run the graph with both overlays, analyse the bag;
-the graph run equals ``ftdob sim`` of the same three files.
+Record the excitation run through the graph, identify the motor from the bag (bit for bit
+as the offline run of the same file), tune the observer's gains on the identified model,
+run the graph with both overlays, analyse the bag; the graph run equals ``ftdob sim`` of
+the same three files.
 """
 
 import json
@@ -12,6 +13,11 @@ import sys
 
 import pytest
 
+from ftdob_ros.core import excitation
+from ftdob_ros.core import identify as core
+from ftdob_ros.core import params as P
+from ftdob_ros.core.excitation import EXCITATION_DURATION_S
+from ftdob_ros.core.scenarios import simulate_params
 from ftdob_ros.graph import config
 
 pytestmark = pytest.mark.graph
@@ -34,7 +40,17 @@ def test_identify_tune_run_analyze(tmp_path, domain_id):
     _ftdob('bringup', '--params', recipe, '--compose', '--record', ident)
     _ftdob('identify', ident, '--out', identified, '--json', tmp_path / 'identified.json')
     theta = json.loads((tmp_path / 'identified.json').read_text())['motor_joint']
-    assert abs(theta['theta1'] / (0.15 / 0.055) - 1.0) < 0.03   # the simulated motor's Kt/J
+    # the bag identifies bit for bit as the offline run of the same file, and finds the
+    # simulated motor (not the nominal model) with intervals that hold it
+    params = config.load_params_file(recipe)
+    offline = simulate_params(params, EXCITATION_DURATION_S)
+    assert theta == core.identify([core.Record(
+        t_ns=offline.t_ns, position=offline.y[:, 0], velocity=offline.y[:, 1],
+        effort=offline.effort)]).as_dict()
+    truth = excitation.true_theta(P.check_types('plant', params['plant']))
+    for name, true in truth.items():
+        lo, hi = theta[f'{name}_ci95']
+        assert abs(theta[name] / true - 1.0) < 0.03 and lo <= true <= hi, (name, theta, true)
     _ftdob('tune', '--params', main, identified, '--observer', 'ldob', '--sets', '40',
            '--out', tuned, '--json', tmp_path / 'tuned.json')
     k = json.loads((tmp_path / 'tuned.json').read_text())['observers']['ldob']['gains']['ldob.k']
