@@ -52,13 +52,15 @@ def _tuned(best_gain, ranges):
                    chatter_bound=1.25, seconds=1.0, member_steps=2, ranges=ranges)
 
 
-@pytest.mark.parametrize('best_gain, at_edge', [(119.0, True), (1.21, True), (12.0, False),
-                                                (100.0, False)])
-def test_a_choice_at_the_edge_of_the_search_range_is_said(best_gain, at_edge):
+@pytest.mark.parametrize('best_gain, edge', [(119.0, 120.0), (1.21, 1.2), (12.0, None),
+                                             (100.0, None)])
+def test_a_choice_at_the_edge_of_the_search_range_is_said(best_gain, edge):
     r = _tuned(best_gain, {'ldob.k': (1.2, 120.0)})
-    assert (r.at_edge() == {'ldob.k': (1.2, 120.0)}) is at_edge
-    assert bool(r.summary()['at_search_edge']) is at_edge
-    assert ('at the edge of its search range' in tune_cli.report('x', {'ldob': r})) is at_edge
+    assert r.at_edge() == ({} if edge is None else {'ldob.k': edge})
+    assert r.summary()['at_search_edge'] == r.at_edge()
+    text = tune_cli.report('x', {'ldob': r})
+    assert ('at the edge' in text) is (edge is not None)
+    assert ('may lie beyond' in text) is (edge is not None)
 
 
 def test_an_edge_that_is_the_declared_limit_is_called_so():

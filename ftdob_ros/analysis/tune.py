@@ -99,18 +99,17 @@ def report(name: str, results: dict) -> str:
                   f'{s["feasible_sets"]} of {s["sets"]} sets within the bound',
                   f'    {s["sets"]} sets in {s["seconds"]:.1f} s: '
                   f'{s["member_steps_per_s"] / 1e6:.2f} M member-steps/s']
-        lines += [f'    note: {k} {s["gains"][k]:.6g} is at the edge of its search range '
-                  f'[{lo:.6g}, {hi:.6g}]: ' + _beyond(k, lo, hi, s['gains'][k])
-                  for k, (lo, hi) in s['at_search_edge'].items()]
+        lines += [f'    note: {k} {s["gains"][k]:.6g} is at the edge {edge:.6g} of its search '
+                  f'range [{r.ranges[k][0]:.6g}, {r.ranges[k][1]:.6g}]: ' + _beyond(k, edge)
+                  for k, edge in s['at_search_edge'].items()]
     return '\n'.join(lines)
 
 
-def _beyond(name: str, lo: float, hi: float, value: float) -> str:
+def _beyond(name: str, edge: float) -> str:
     """Say what lies beyond the edge a chosen gain is at: more gains, or the declared limit."""
     spec = P.spec_map('observer')[name]
-    edge, limit = (lo, spec.low) if value / lo < hi / value else (hi, spec.high)
-    if limit is not None and edge == limit:
-        return f"that edge is the parameter's declared limit {limit:g}"
+    if edge in (spec.low, spec.high):   # (search_ranges clips a decade to the declared range)
+        return "that edge is the parameter's declared limit"
     return 'better gains may lie beyond it'
 
 

@@ -95,7 +95,7 @@ class Tuned:
 
     def at_edge(self) -> dict:
         """
-        Return {parameter: (low, high)} of the chosen gains at an edge of their range.
+        Return {parameter: the edge} of the chosen gains at an edge of their search range.
 
         Within ``EDGE`` of the range's width in log(gain): there the search stopped at its
         range rather than at the chattering bound or a least Me inside it.
@@ -103,9 +103,11 @@ class Tuned:
         out = {}
         for name, value in self.best_params().items():
             lo, hi = self.ranges[name]
-            width = math.log(hi / lo)
-            if min(math.log(value / lo), math.log(hi / value)) <= EDGE * width:
-                out[name] = (lo, hi)
+            near = EDGE * math.log(hi / lo)
+            if math.log(value / lo) <= near:
+                out[name] = lo
+            elif math.log(hi / value) <= near:
+                out[name] = hi
         return out
 
     def summary(self) -> dict:
@@ -117,7 +119,7 @@ class Tuned:
                 'chatter_bound': self.chatter_bound, 'sets': int(self.me.size),
                 'feasible_sets': int(self.feasible.sum()), 'seconds': self.seconds,
                 'member_steps_per_s': self.member_steps / self.seconds,
-                'at_search_edge': {k: list(v) for k, v in self.at_edge().items()}}
+                'at_search_edge': self.at_edge()}
 
 
 def search_ranges(kind: str, observer_params: dict) -> dict:
