@@ -30,22 +30,31 @@ def test_sigint_during_the_autostart_transitions_exits_0(domain_id):
     assert 'Traceback' not in out.stdout + out.stderr
 
 
-def test_a_configure_refused_at_autostart_exits_2_with_its_reason(domain_id):
-    # a start value its spec refuses, and a failure that is not a ValueError (rclpy's own
-    # exception for a topic name): each is the reason of the exit, in one line
-    for args, reason in ((['-p', 'observer_type:=bogus'], "got 'bogus'"),
-                         (['-p', 'command_mirror_topic:=bad topic'], 'InvalidTopicName')):
-        code = ('from ftdob_ros.nodes.controller import ControllerNode\n'
-                'from ftdob_ros.nodes.observer import ObserverNode\n'
-                'from ftdob_ros.nodes.spin import spin_node\n'
-                f'node = ControllerNode if {args[1]!r}.startswith("command") else ObserverNode\n'
-                f'raise SystemExit(spin_node(node, ["--ros-args", *{args!r}]))\n')
-        out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                             timeout=60)
-        assert out.returncode == 2, out.stdout + out.stderr
-        line, = [ln for ln in out.stdout.splitlines() if 'invalid configuration' in ln]
-        assert reason in line, line
-        assert 'Traceback' not in out.stdout + out.stderr
+CONFIGURE_REFUSED = """
+import sys
+
+from ftdob_ros.nodes.controller import ControllerNode
+from ftdob_ros.nodes.observer import ObserverNode
+from ftdob_ros.nodes.spin import spin_node
+
+node = {'observer': ObserverNode, 'controller': ControllerNode}[sys.argv[1]]
+raise SystemExit(spin_node(node, ['--ros-args', '-p', sys.argv[2]]))
+"""
+
+
+@pytest.mark.parametrize('kind, param, reason', [
+    ('observer', 'observer_type:=bogus', "got 'bogus'"),     # a start value its spec refuses
+    # a failure that is not a ValueError: rclpy's own exception for a topic name
+    ('controller', 'command_mirror_topic:=bad topic', 'InvalidTopicName'),
+])
+def test_a_configure_refused_at_autostart_exits_2_with_its_reason(domain_id, kind, param,
+                                                                  reason):
+    out = subprocess.run([sys.executable, '-c', CONFIGURE_REFUSED, kind, param],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    line, = [ln for ln in out.stdout.splitlines() if 'invalid configuration' in ln]
+    assert reason in line, line
+    assert 'Traceback' not in out.stdout + out.stderr
 
 
 # a SIGINT (or, for the recorder, a SIGTERM) that comes while the process starts, before
