@@ -32,7 +32,8 @@ def finite(*values) -> bool:
 
 def set_stamp(header, ns: int):
     """Write integer nanoseconds into a header's stamp."""
-    header.stamp.sec, header.stamp.nanosec = ns_to_stamp(ns)
+    stamp = header.stamp
+    stamp.sec, stamp.nanosec = ns_to_stamp(ns)
 
 
 def read_joints(msg, joints, fields=('position', 'velocity')):
@@ -44,23 +45,26 @@ def read_joints(msg, joints, fields=('position', 'velocity')):
     joint, in the order of ``joints``), or None with the rejection kind and reason (no
     names, a joint missing, arrays not one entry per name, non-finite).
     """
-    names = list(msg.name)
-    if not names:
+    names = msg.name
+    n = len(names)
+    if not n:
         return None, EMPTY, 'the name array is empty'
     # the usual message names exactly the joints, in order: no search (called per sample)
-    index = None if names == list(joints) else _index(names, joints)
+    index = None if n == len(joints) and list(names) == list(joints) \
+        else _index(list(names), joints)
     if isinstance(index, str):
         return None, WRONG_JOINT, index
-    arrays = [getattr(msg, f) for f in fields]
-    for f, arr in zip(fields, arrays):
-        if len(arr) != len(names):
-            return None, MISMATCHED, f'{f} has {len(arr)} entries for {len(names)} names'
-    values = tuple(tuple(map(float, arr)) if index is None else
-                   tuple(float(arr[i]) for i in index) for arr in arrays)
+    values = []
+    for f in fields:
+        arr = getattr(msg, f)
+        if len(arr) != n:
+            return None, MISMATCHED, f'{f} has {len(arr)} entries for {n} names'
+        values.append(tuple(map(float, arr)) if index is None else
+                      tuple([float(arr[i]) for i in index]))
     for f, v in zip(fields, values):
         if not all(map(math.isfinite, v)):
             return None, NON_FINITE, f'{f} {v}'
-    return values, '', ''
+    return tuple(values), '', ''
 
 
 def _index(names, joints):
