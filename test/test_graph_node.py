@@ -1,5 +1,8 @@
-"""GraphNode: callbacks quiet after a shutdown, as a SIGINT'd node must be; destroy."""
+"""GraphNode: callbacks quiet after a shutdown, as a SIGINT'd node must be; destroy; clocks."""
 
+import time
+
+from builtin_interfaces.msg import Time
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -7,6 +10,7 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Empty
 
 from ftdob_ros.nodes.controller import ControllerNode
@@ -14,6 +18,7 @@ from ftdob_ros.nodes.diagnostics import ERROR
 from ftdob_ros.nodes.observer import ObserverNode
 from ftdob_ros.nodes.rclpy_private import RCLError
 from ftdob_ros.nodes.reference import ReferenceNode
+from ftdob_ros.nodes.spin import make_executor
 
 
 @pytest.fixture
@@ -177,3 +182,54 @@ def test_a_start_set_the_builder_refuses_fails_configure_and_sim_time_still_hold
     assert 'rise_time' in n.diag.faults['lifecycle'][1]
     assert n.set_parameters([Parameter('rise_time', value=0.01)])[0].successful
     assert n.trigger_configure() == TransitionCallbackReturn.SUCCESS
+
+
+def test_ros_time_is_the_system_clock_until_use_sim_time_and_then_clock(make_node):
+    # whether the node follows /clock is looked up once per change of use_sim_time
+    n = make_node(ReferenceNode, '-p', 'lockstep:=false')
+    before = time.time_ns()
+    assert before <= n.ros_now() <= time.time_ns()
+    assert n.set_parameters([Parameter('use_sim_time', value=True)])[0].successful
+    other = Node('ftdob_clock', context=n.context)
+    pub = other.create_publisher(ClockMsg, '/clock', 10)
+    executor = make_executor(context=n.context)
+    executor.add_node(n)
+    try:
+        for _ in range(100):
+            pub.publish(ClockMsg(clock=Time(sec=7, nanosec=5)))
+            executor.spin_once(timeout_sec=0.05)
+            if n.get_clock().now().nanoseconds == 7_000_000_005:
+                break
+        assert n.ros_now() == 7_000_000_005 == n.get_clock().now().nanoseconds
+        assert n.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
+        assert n.ros_now() >= before
+    finally:
+        executor.shutdown()
+        other.destroy_node()
+
+
+def test_a_listened_publisher_counts_its_subscriptions_from_matched_events(make_node):
+    n = make_node(ReferenceNode, '-p', 'lockstep:=false')
+    pub, listeners = n.listened_publisher(Empty, 'ftdob_heard', 10)
+    other = Node('ftdob_listener', context=n.context)
+    executor = make_executor(context=n.context)
+    executor.add_node(n)
+    executor.add_node(other)
+
+    def spin_until(condition):
+        for _ in range(100):
+            executor.spin_once(timeout_sec=0.05)
+            if condition():
+                return True
+        return False
+
+    try:
+        assert listeners.count == 0
+        sub = other.create_subscription(Empty, 'ftdob_heard', lambda _m: None, 10)
+        assert spin_until(lambda: listeners.count == 1)
+        assert pub.get_subscription_count() == 1
+        other.destroy_subscription(sub)
+        assert spin_until(lambda: listeners.count == 0)
+    finally:
+        executor.shutdown()
+        other.destroy_node()

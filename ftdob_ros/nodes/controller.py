@@ -34,7 +34,6 @@ from ftdob_ros.messages import finite
 from ftdob_ros.messages import read_joints
 from ftdob_ros.messages import read_reference
 from ftdob_ros.messages import set_stamp
-from ftdob_ros.nodes import clocks
 from ftdob_ros.nodes import qos
 from ftdob_ros.nodes.diagnostics import WARN
 from ftdob_ros.nodes.graph_node import GraphNode
@@ -245,7 +244,7 @@ class ControllerNode(GraphNode):
         self.commands.add(stamp, u)
         self._send(stamp, u)
         if not self.lockstep:
-            now = clocks.ros_now_ns(self.get_clock())
+            now = self.ros_now()
             self.last_latency_ns = now - stamp
             self.count_samples(late=self._period.late(now, stamp))
         self.diag.set_phase('running')

@@ -10,6 +10,7 @@ controllers and nav2's servers (``ros2 lifecycle get/set``, services ``<node>/ge
 from __future__ import annotations
 
 import numpy as np
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.lifecycle import LifecycleNode
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -32,6 +33,17 @@ from ftdob_ros.nodes.spin import spin_node
 from ftdob_ros.nodes.throttle import Throttle
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+class Listeners:
+    """The subscriptions a publisher has, from its matched events (``listened_publisher``)."""
+
+    def __init__(self):
+        self.count = 0
+
+    def matched(self, info):
+        """Take a matched event (rmw_matched_status_t): the subscriptions matched now."""
+        self.count = info.current_count
 
 
 class GraphNode(LifecycleNode):
@@ -85,6 +97,7 @@ class GraphNode(LifecycleNode):
         # e.g. a bag replayed with its clock)
         if self.lockstep and self.get_parameter('use_sim_time').value != self.follows_clock:
             self.set_parameters([Parameter('use_sim_time', value=self.follows_clock)])
+        self.ros_now = clocks.RosNow(self)   # its ROS time [ns], stamps and latencies
         self.joints = P.joints_of(self.kind, self.params.values)
         self.joint = self.joints[0]
         self.one_joint = len(self.joints) == 1
@@ -146,15 +159,22 @@ class GraphNode(LifecycleNode):
         return super().create_subscription(msg_type, topic, self._while_up(callback), *args,
                                            **kwargs)
 
-    def _while_up(self, callback):
+    def _while_up(self, callback, *, active_only: bool = False):
         """
         Wrap ``callback`` so that it does nothing once the context is shut down.
 
         SIGINT shuts the context down from rclpy's signal handler while the executor may
         still run a callback: a publish then fails ("publisher's context is invalid"), and
         the EventsExecutor logs that as FATAL. The node is going: nothing is lost.
+
+        ``active_only``: it runs only while the node is active. Configured and inactive, a
+        node keeps its subscriptions and timers but does no work: what arrives meanwhile is
+        dropped, as a lifecycle publisher drops what is published. (One wrapper for both:
+        it runs once per message on the loop's path.)
         """
         def guarded(*args):
+            if active_only and not self.active:
+                return None
             if not self.context.ok():
                 return None
             try:
@@ -171,6 +191,19 @@ class GraphNode(LifecycleNode):
         self._entities.append(('publisher', pub))
         return pub
 
+    def listened_publisher(self, msg_type, topic, qos_profile):
+        """
+        Create a lifecycle publisher, released on cleanup, that knows whether it is heard.
+
+        Returns (publisher, listeners): ``listeners.count`` is its number of subscriptions,
+        kept from the publisher's matched events. A view published only while someone
+        subscribes then asks the middleware nothing per sample.
+        """
+        listeners = Listeners()
+        pub = self.publisher(msg_type, topic, qos_profile,
+                             event_callbacks=PublisherEventCallbacks(matched=listeners.matched))
+        return pub, listeners
+
     def subscription(self, msg_type, topic, callback, *args, always=False, **kwargs):
         """
         Create a subscription, released on cleanup, whose callback runs while active.
@@ -178,30 +211,18 @@ class GraphNode(LifecycleNode):
         ``always``: in every state it exists in (bookkeeping that must not miss a message
         while the node is inactive).
         """
-        sub = self.create_subscription(msg_type, topic,
-                                       callback if always else self._while_active(callback),
-                                       *args, **kwargs)
+        sub = super().create_subscription(msg_type, topic,
+                                          self._while_up(callback, active_only=not always),
+                                          *args, **kwargs)
         self._entities.append(('subscription', sub))
         return sub
 
     def timer(self, period_s, callback, *args, always=False, **kwargs):
         """Create a timer, released on cleanup, whose callback runs while active (or always)."""
-        timer = self.create_timer(period_s,
-                                  callback if always else self._while_active(callback),
-                                  *args, **kwargs)
+        timer = super().create_timer(period_s, self._while_up(callback, active_only=not always),
+                                     *args, **kwargs)
         self._entities.append(('timer', timer))
         return timer
-
-    def _while_active(self, callback):
-        """
-        Wrap ``callback`` so that it runs only while the node is active.
-
-        Configured and inactive, a node keeps its subscriptions and timers but does no work:
-        what arrives meanwhile is dropped, as a lifecycle publisher drops what is published.
-        """
-        def active_only(*args):
-            return callback(*args) if self.active else None
-        return active_only
 
     def service(self, *args, **kwargs):
         """Create a service, released on cleanup."""
@@ -318,7 +339,7 @@ class GraphNode(LifecycleNode):
         if values is None:
             return self.reject(topics.JOINT_STATES, kind, why)
         stamp = header_ns(msg)
-        now = None if self.lockstep else clocks.ros_now_ns(self.get_clock())
+        now = None if self.lockstep else self.ros_now()
         verdict, why = guard.check(stamp, now_ns=now)
         if verdict in StreamGuard.REJECT:
             return self.reject(topics.JOINT_STATES, verdict, why)

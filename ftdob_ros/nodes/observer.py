@@ -53,7 +53,6 @@ from ftdob_ros.messages import MISMATCHED
 from ftdob_ros.messages import NON_FINITE
 from ftdob_ros.messages import read_joints
 from ftdob_ros.messages import set_stamp
-from ftdob_ros.nodes import clocks
 from ftdob_ros.nodes import qos
 from ftdob_ros.nodes.graph_node import GraphNode
 from ftdob_ros.nodes.inputs import FUTURE_NS
@@ -99,10 +98,10 @@ class ObserverNode(GraphNode):
         # one message refilled per sample (a publish serializes it at once)
         self._est_msg = JointState(name=list(self.joints))
         # the one-joint views, published while they have a subscriber
-        self.pub_views = (self.publisher(AccelStamped, topics.DISTURBANCE_ESTIMATE,
-                                         qos.DATA_PUB),
-                          self.publisher(JointState, topics.STATE_ESTIMATE, qos.DATA_PUB)) \
-            if self.one_joint else ()
+        self.pub_views = (self.listened_publisher(AccelStamped, topics.DISTURBANCE_ESTIMATE,
+                                                  qos.DATA_PUB),
+                          self.listened_publisher(JointState, topics.STATE_ESTIMATE,
+                                                  qos.DATA_PUB)) if self.one_joint else ()
         # lockstep takes every sample; realtime never works through a stale backlog
         sub_qos = qos.DATA_SUB if self.lockstep else qos.RECENT
         # the input first: the SingleThreadedExecutor serves subscriptions that are ready
@@ -258,7 +257,7 @@ class ObserverNode(GraphNode):
     def _count(self, stamp):
         """Realtime: the states skipped since the last, and this one's answer, late or not."""
         gaps = self._period.arrive(stamp)
-        now = clocks.ros_now_ns(self.get_clock())   # (answered: the controller's latency too)
+        now = self.ros_now()   # (answered: the controller's latency too)
         self.last_latency_ns = now - stamp
         self.count_samples(late=gaps + self._period.late(now, stamp), samples=gaps + 1)
 
@@ -272,15 +271,15 @@ class ObserverNode(GraphNode):
         self.diag.count_out(topics.JOINT_ESTIMATES)
         if not self.pub_views:
             return
-        pub_d, pub_x = self.pub_views
-        if pub_d.get_subscription_count():
+        (pub_d, heard_d), (pub_x, heard_x) = self.pub_views
+        if heard_d.count:
             view = AccelStamped()
             set_stamp(view.header, stamp)
             view.header.frame_id = self.joint
             view.accel.angular.z = float(d_hat)
             pub_d.publish(view)
             self.diag.count_out(topics.DISTURBANCE_ESTIMATE)
-        if pub_x.get_subscription_count():
+        if heard_x.count:
             view = JointState(name=est.name, position=est.position, velocity=est.velocity)
             view.header.stamp = est.header.stamp
             pub_x.publish(view)

@@ -91,8 +91,8 @@ class PlantNode(GraphNode):
         # the true disturbance: AccelStamped for one joint, a JointState for several
         self._true_topic = topics.TRUE_DISTURBANCE if self.one_joint else \
             topics.JOINT_DISTURBANCES
-        self.pub_true = self.publisher(AccelStamped if self.one_joint else JointState,
-                                       self._true_topic, qos.DATA_PUB)
+        self.pub_true, self._true_heard = self.listened_publisher(
+            AccelStamped if self.one_joint else JointState, self._true_topic, qos.DATA_PUB)
         self.pub_clock = self.publisher(ClockMsg, topics.CLOCK, qos.CLOCK) \
             if self.lockstep else None
         self.subscription(JointState, topics.JOINT_COMMANDS, self._on_command, qos.DATA_SUB)
@@ -162,7 +162,7 @@ class PlantNode(GraphNode):
         # evaluation only (the simulation's truth, off the loop): published while something
         # subscribes, and for the first samples the transient-local history keeps whoever
         # listens, so that a recorder that matches a moment late still gets them
-        if self.k < qos.DATA_DEPTH or self.pub_true.get_subscription_count():
+        if self.k < qos.DATA_DEPTH or self._true_heard.count:
             self._send_truth(msg.header.stamp)
         self._sent_ns = clocks.now_steady_ns()
         self._published_at[self.stamp_ns] = self._sent_ns
@@ -309,7 +309,7 @@ class PlantNode(GraphNode):
 
     def _publish_realtime(self, elapsed_ns):
         """Realtime: stamp sample k with ROS time (the plant time drives the profiles)."""
-        self.stamp_ns = clocks.ros_now_ns(self.get_clock())
+        self.stamp_ns = self.ros_now()
         self._publish_sample(elapsed_ns)
 
     # --- diagnostics and shutdown -------------------------------------------------------

@@ -55,7 +55,7 @@ class ReferenceNode(GraphNode):
             self._jump = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-                post_callback=self._while_up(self._while_active(self._on_jump)))
+                post_callback=self._while_up(self._on_jump, active_only=True))
             self.timer(STILL_S, self._on_still, clock=clocks.steady_clock())
         else:
             self._ticks = TimerTicks(period_ns(self.params['rate_hz']))
