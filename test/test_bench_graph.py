@@ -140,6 +140,35 @@ def test_a_layout_is_judged_against_the_bare_loop_and_the_floor():
            '(missed)' in text
 
 
+def test_the_reference_traffic_is_reported_against_the_bare_loop_and_the_graph():
+    graph, bare, bare_ref = (_layout(0.012, 0.52, 1600.0), _layout(0.003, 0.40, 2000.0),
+                             _layout(0.004, 0.44, 1500.0))
+    single = {'steps_per_s': 1000.0}
+    figures = {'runs': {}, 'host': {}, 'tracking': {}, 'layouts': {
+        'processes': dict(graph, bare=bare, bare_reference=bare_ref,
+                          floor_late_fraction=0.002,
+                          vs_bare=compare(graph, bare, 0.002, TARGETS['processes']),
+                          reference_traffic=compare(bare_ref, bare, 0.002, {}),
+                          vs_bare_reference=compare(graph, bare_ref, 0.002, {})),
+        'single': dict(single, bare={'steps_per_s': 4000.0},
+                       bare_reference={'steps_per_s': 2500.0}, floor_late_fraction=None,
+                       vs_bare=compare(single, {'steps_per_s': 4000.0}, None,
+                                       TARGETS['single']),
+                       reference_traffic=compare({'steps_per_s': 2500.0},
+                                                 {'steps_per_s': 4000.0}, None, {}),
+                       vs_bare_reference=compare(single, {'steps_per_s': 2500.0}, None, {}))}}
+    text = report(figures)
+    assert 'realtime 1000 Hz, bare + reference: late 0.40 %, cpu total 0.44 core' in text
+    assert 'lockstep, bare + reference: 1500 steps/s' in text
+    assert 'the reference traffic alone (bare + reference against bare): cpu 1.10x, ' \
+           'lockstep 0.75x' in text
+    assert 'the graph against bare + reference: cpu 1.18x, lockstep 1.07x' in text
+    # lockstep only: no CPU ratio
+    assert 'the reference traffic alone (bare + reference against bare): lockstep 0.62x' \
+        in text
+    assert 'the graph against bare + reference: lockstep 0.40x' in text
+
+
 def test_percentile_is_the_nearest_rank():
     values = list(range(101))
     assert [percentile(values, p) for p in (0, 50, 99, 100)] == [0, 50, 99, 100]

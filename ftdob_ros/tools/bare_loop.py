@@ -14,6 +14,13 @@ needs (state, estimate, command), with the graph's QoS (``nodes.qos``), its exec
   default timing); lockstep, once the state and the estimate of its stamp are there;
 - reference: an idle node (the graph's reference process, without its messages).
 
+With ``reference`` it also passes the graph's reference traffic, still computing nothing:
+lockstep, the plant publishes /clock with each state, the reference answers each tick with
+a one-point trajectory of that stamp, and the controller waits for it too; realtime, the
+reference publishes on its own timer at ``reference_hz``, and the controller takes it.
+That is the floor of a graph with the graph's messages, which the targets' floor (without
+them) does not contain.
+
 ``python -m ftdob_ros.tools.bare_loop NODE ... --rate-hz 1000 --duration 5`` runs some of
 them in one process; :func:`run` starts a whole layout and returns its figures.
 """
@@ -40,12 +47,17 @@ STARTED, COMPLETE = 'bare plant: started', 'bare plant: complete'
 JOINT = 'motor_joint'
 
 
-def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file):
+def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=False,
+                reference_hz=100.0):
     """Return the rclpy nodes ``names`` (rclpy imported here: the module loads without it)."""
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock as ClockMsg
     from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from trajectory_msgs.msg import JointTrajectoryPoint
 
     from ftdob_ros.core.timebase import header_ns
+    from ftdob_ros.core.timebase import stamp_to_ns
     from ftdob_ros.messages import set_stamp
     from ftdob_ros.nodes import clocks
     from ftdob_ros.nodes import qos
@@ -71,6 +83,8 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file):
             super().__init__('plant')
             self.dt_ns = period_ns(rate_hz)
             self.pub = self.create_publisher(JointState, topics.JOINT_STATES, qos.DATA_PUB)
+            self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK) \
+                if lockstep and reference else None
             self.create_subscription(JointState, topics.JOINT_COMMANDS, self.on_command,
                                      qos.DATA_SUB)
             self.k, self.late, self.started, self.done = 0, 0, None, False
@@ -83,12 +97,16 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file):
 
         def ready(self):
             return self.pub.get_subscription_count() >= 2 and \
-                self.count_publishers(topics.JOINT_COMMANDS) >= 1
+                self.count_publishers(topics.JOINT_COMMANDS) >= 1 and \
+                (self.clock_pub is None or self.clock_pub.get_subscription_count() >= 1)
 
         def send(self):
             self.stamp = self.k * self.dt_ns if lockstep else self.get_clock().now().nanoseconds
             self.sent_at[self.stamp] = time.monotonic_ns()
-            self.pub.publish(joint_state(self.stamp))
+            msg = joint_state(self.stamp)
+            self.pub.publish(msg)
+            if self.clock_pub is not None:
+                self.clock_pub.publish(ClockMsg(clock=msg.header.stamp))
 
         def tick(self):
             if self.done:
@@ -151,7 +169,10 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file):
             self.create_subscription(JointState, topics.JOINT_STATES, self.on_state, sub_qos)
             self.create_subscription(JointState, topics.JOINT_ESTIMATES, self.on_estimate,
                                      sub_qos)
-            self.states, self.estimates = set(), set()
+            if reference:
+                self.create_subscription(JointTrajectory, topics.REFERENCE, self.on_reference,
+                                         sub_qos)
+            self.states, self.estimates, self.references = set(), set(), set()
 
         def on_state(self, msg):
             stamp = header_ns(msg)
@@ -166,16 +187,44 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file):
                 self.estimates.add(stamp)
                 self.answer(stamp)
 
+        def on_reference(self, msg):
+            if lockstep:
+                stamp = header_ns(msg)
+                self.references.add(stamp)
+                self.answer(stamp)
+
         def answer(self, stamp):
-            if stamp in self.states and stamp in self.estimates:
-                self.states.discard(stamp)
-                self.estimates.discard(stamp)
+            if stamp in self.states and stamp in self.estimates and \
+                    (not reference or stamp in self.references):
+                for waiting in (self.states, self.estimates, self.references):
+                    waiting.discard(stamp)
                 self.pub.publish(joint_state(stamp))
 
     class Reference(Bare):
 
         def __init__(self):
             super().__init__('reference')
+            if not reference:
+                return
+            self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
+            if lockstep:
+                # (the QoS of rclpy's TimeSource, which the graph's reference follows)
+                self.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, qos.LATEST)
+            else:
+                self.create_timer(seconds(period_ns(reference_hz)), self.tick,
+                                  clock=clocks.steady_clock())
+
+        def publish_at(self, stamp):
+            msg = JointTrajectory(joint_names=[JOINT], points=[JointTrajectoryPoint(
+                positions=[0.0], velocities=[0.0], accelerations=[0.0])])
+            set_stamp(msg.header, stamp)
+            self.pub.publish(msg)
+
+        def on_clock(self, msg):
+            self.publish_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec))
+
+        def tick(self):
+            self.publish_at(self.get_clock().now().nanoseconds)
 
     classes = {'plant': Plant, 'observer': Observer, 'controller': Controller,
                'reference': Reference}
@@ -191,15 +240,23 @@ def main(argv=None) -> int:
     ap.add_argument('--duration', type=float, default=5.0, help='plant: run for [s]')
     ap.add_argument('--lockstep', action='store_true')
     ap.add_argument('--stats', default=os.devnull, help='plant: write its figures here')
+    ap.add_argument('--reference', action='store_true',
+                    help="also pass the graph's reference traffic (see above)")
+    ap.add_argument('--reference-hz', type=float, default=100.0,
+                    help='realtime, with --reference: the reference rate [Hz]')
     args = ap.parse_args(argv)
     return spin.spin_nodes(lambda: _make_nodes(args.nodes, args.rate_hz, args.duration,
-                                               args.lockstep, args.stats), name='bare_loop')
+                                               args.lockstep, args.stats, args.reference,
+                                               args.reference_hz), name='bare_loop')
 
 
 def run(layout: str, *, rate_hz: float = 1000.0, duration_s: float = 5.0,
-        lockstep: bool = False, env: dict, timeout_s: float = 60.0) -> dict:
+        lockstep: bool = False, env: dict, timeout_s: float = 60.0, reference: bool = False,
+        reference_hz: float = 100.0) -> dict:
     """
     Run the bare loop in ``layout`` (``config.processes``) and return its figures.
+
+    ``reference``: with the graph's reference traffic (at ``reference_hz`` in realtime).
 
     {late_fraction, latency_p50_ms, latency_p99_ms, steps_per_s, cpu: {process: fraction of
     a core}}: the plant's figures, and each process's CPU from the plant's start to its end.
@@ -212,7 +269,8 @@ def run(layout: str, *, rate_hz: float = 1000.0, duration_s: float = 5.0,
     with tempfile.TemporaryDirectory(prefix='ftdob_bare_') as tmp:
         stats_file = Path(tmp) / 'plant.json'
         common = ['--rate-hz', str(rate_hz), '--duration', str(duration_s),
-                  '--stats', str(stats_file)] + (['--lockstep'] if lockstep else [])
+                  '--stats', str(stats_file)] + (['--lockstep'] if lockstep else []) \
+            + (['--reference', '--reference-hz', str(reference_hz)] if reference else [])
         procs = {p: NodeProcess(p, list(nodes) + common, env, relay=None,
                                 cmd=[sys.executable, '-m', 'ftdob_ros.tools.bare_loop'])
                  for p, nodes in layout_nodes.items()}

@@ -15,7 +15,10 @@ differ by 2x:
   the fraction of samples whose command had not arrived when the next sample was due
   (late), the latency from publishing a state to receiving its command at the plant (p50,
   p99), the CPU of each process (fractions of a core), the lockstep rate, and the ratios
-  to the bare loop, against TARGETS;
+  to the bare loop, against TARGETS. Beside them the bare loop with the graph's reference
+  traffic (``bare_loop`` with ``reference``: in lockstep /clock and a reference per step,
+  which the controller waits for; in realtime a reference at the graph's rate): what that
+  traffic alone costs the bare loop, and the graph against a floor that passes it;
 - tracking: Me of a realtime run against the lockstep one (10 s each);
 - joints: CPU of one joint and of six joints in one graph at 1000 Hz, both with the
   timing settings of the one (estimate timing, reference rate);
@@ -299,33 +302,48 @@ def run(args, say=print) -> dict:
     if 'layouts' in only:
         out['layouts'] = {}
         env = environment.graph_env(environment.private_domain_id())
+        # the bare loop as the targets define it, and with the graph's reference traffic at
+        # the graph's own reference rate
+        bare_runs = {'bare': {}, 'bare_reference': {
+            'reference': True, 'reference_hz': P.value('reference', base['reference'],
+                                                       'rate_hz')}}
         for layout in LAYOUTS:
             in_realtime = layout in REALTIME_LAYOUTS
             say(f'layout {layout}: {"realtime at 1000 Hz and " if in_realtime else ""}'
-                f'lockstep, the graph and the bare loop, {repeats} x {duration:g} s ...')
-            runs = {'graph': [], 'bare': [], 'graph_lockstep': [], 'bare_lockstep': [],
-                    'floor': []}
+                f'lockstep, the graph and the bare loop (without and with the reference '
+                f'traffic), {repeats} x {duration:g} s ...')
+            runs = {'graph': [], 'graph_lockstep': [], 'floor': []}
+            runs.update({k: [] for b in bare_runs for k in (b, f'{b}_lockstep')})
             for _ in range(repeats):   # interleaved: a drift of the host shows in all
                 if in_realtime:
                     runs['floor'].append(host_wakeups(1000, duration)['late_fraction'])
                     r = realtime(1000, duration, layout=layout)
                     runs['graph'].append(dict(r['stats'], cpu=r.get('cpu')))
-                    runs['bare'].append(bare_loop.run(layout, rate_hz=1000.0,
-                                                      duration_s=duration, env=env))
+                    for b, kw in bare_runs.items():
+                        runs[b].append(bare_loop.run(layout, rate_hz=1000.0,
+                                                     duration_s=duration, env=env, **kw))
                 r = _run(params(lockstep=True, duration=duration), quiet, collect=False,
                          layout=layout)
                 runs['graph_lockstep'].append(r['stats']['steps_per_s'])
-                runs['bare_lockstep'].append(bare_loop.run(
-                    layout, duration_s=duration, lockstep=True, env=env)['steps_per_s'])
+                for b, kw in bare_runs.items():
+                    runs[f'{b}_lockstep'].append(bare_loop.run(
+                        layout, duration_s=duration, lockstep=True, env=env,
+                        **kw)['steps_per_s'])
             graph = {'steps_per_s': median(runs['graph_lockstep'])}
-            bare = {'steps_per_s': median(runs['bare_lockstep'])}
+            bares = {b: {'steps_per_s': median(runs[f'{b}_lockstep'])} for b in bare_runs}
             if in_realtime:
                 graph.update(medians(runs['graph'], STAT_KEYS), cpu=cpu_medians(runs['graph']))
-                bare.update(medians(runs['bare'], BARE_KEYS), cpu=cpu_medians(runs['bare']))
+                for b, figures in bares.items():
+                    figures.update(medians(runs[b], BARE_KEYS), cpu=cpu_medians(runs[b]))
             floor = median(runs['floor'])
-            out['layouts'][layout] = dict(graph, bare=bare, floor_late_fraction=floor,
-                                          vs_bare=compare(graph, bare, floor,
-                                                          TARGETS[layout]))
+            bare, bare_ref = bares['bare'], bares['bare_reference']
+            out['layouts'][layout] = dict(
+                graph, bare=bare, bare_reference=bare_ref, floor_late_fraction=floor,
+                vs_bare=compare(graph, bare, floor, TARGETS[layout]),
+                # what the reference traffic alone costs the bare loop, and the graph
+                # against a floor that passes its messages
+                reference_traffic=compare(bare_ref, bare, floor, {}),
+                vs_bare_reference=compare(graph, bare_ref, floor, {}))
             out['runs'][f'layout_{layout}'] = runs
     if 'joints' in only:
         # one motor (the scenario) and six (six_motors) at 1 kHz, six with the one's timing
@@ -433,6 +451,20 @@ def _layout_lines(layout: str, r: dict) -> list:
         f'graph {num(r["steps_per_s"], ".0f")} steps/s, bare '
         f'{num(bare["steps_per_s"], ".0f")} steps/s: '
         f'{num(vs["lockstep_x_bare"], ".2f", "x")} (target >= {t["lockstep_x_bare"]:g}x)')))
+    ref = r.get('bare_reference')
+    if ref is None:
+        return lines
+    traffic, vs_ref = r['reference_traffic'], r['vs_bare_reference']
+    if 'late_fraction' in ref:
+        lines.append(f'    realtime 1000 Hz, bare + reference: late {pct(ref["late_fraction"])}'
+                     f', cpu {_cpu(ref["cpu"])}')
+    lines.append(f'    lockstep, bare + reference: {num(ref["steps_per_s"], ".0f")} steps/s')
+    lines.append('    the reference traffic alone (bare + reference against bare): ' + ', '.join(
+        ([f'cpu {num(traffic["cpu_x_bare"], ".2f", "x")}'] if 'late_fraction' in ref else [])
+        + [f'lockstep {num(traffic["lockstep_x_bare"], ".2f", "x")}']))
+    lines.append('    the graph against bare + reference: ' + ', '.join(
+        ([f'cpu {num(vs_ref["cpu_x_bare"], ".2f", "x")}'] if 'late_fraction' in ref else [])
+        + [f'lockstep {num(vs_ref["lockstep_x_bare"], ".2f", "x")}']))
     return lines
 
 
