@@ -176,8 +176,9 @@ def test_a_start_set_the_builder_refuses_fails_configure_and_sim_time_still_hold
     # each value passes its spec; together they do not (rise time over half a period)
     n = make_node(ReferenceNode, '-p', 'lockstep:=true', '-p', 'autostart:=false',
                   '-p', 'reference_type:=smooth_square', '-p', 'frequency:=10.0',
-                  '-p', 'rise_time:=0.1')
-    assert n.get_parameter('use_sim_time').value is True   # lockstep: it follows /clock
+                  '-p', 'rise_time:=0.1', '-p', 'use_sim_time:=true')
+    # lockstep: the ticks of /clock are its input, it does not run on sim time itself
+    assert n.get_parameter('use_sim_time').value is False
     assert n.trigger_configure() == TransitionCallbackReturn.FAILURE
     assert 'rise_time' in n.diag.faults['lifecycle'][1]
     assert n.set_parameters([Parameter('rise_time', value=0.01)])[0].successful

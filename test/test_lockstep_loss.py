@@ -17,6 +17,7 @@ from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.nodes.controller import ControllerNode
 from ftdob_ros.nodes.observer import ObserverNode
 from ftdob_ros.nodes.plant import PlantNode
+from ftdob_ros.nodes.reference import ReferenceNode
 from graph_helpers import assert_same_trajectories
 from graph_helpers import run_graph
 from graph_helpers import sim_series
@@ -73,15 +74,9 @@ def test_a_lost_clock_tick_at_the_reference_is_recovered(tmp_path, domain_id, mo
     """
     A /clock tick lost at the reference is recovered by the plant's re-send.
 
-    /clock reaches the reference through rclpy's TimeSource (best effort, depth 1); the
-    plant's re-send after lockstep_timeout_s carries /clock again.
+    The reference takes /clock as a best-effort data subscriber; the plant's re-send after
+    lockstep_timeout_s carries /clock again.
     """
-    from rclpy.time_source import TimeSource
-
-    def at_reference(time_source):
-        node = time_source._get_node()
-        return node is not None and node.get_name() == 'reference'
-
-    seen = _lose_first(monkeypatch, TimeSource, 'clock_callback',
-                       lambda m: stamp_to_ns(m.clock.sec, m.clock.nanosec), at_reference)
+    seen = _lose_first(monkeypatch, ReferenceNode, '_on_clock',
+                       lambda m: stamp_to_ns(m.clock.sec, m.clock.nanosec))
     _run_and_check(tmp_path, domain_id, seen)

@@ -6,12 +6,15 @@ velocities [x1d'], accelerations [x1d''] for each of its joint_names, header.sta
 time it is for; each joint may follow its own trajectory). In lockstep
 it answers each /clock tick; in realtime it publishes on its own timer at ``rate_hz``, with
 t measured from its first tick.
+
+In lockstep the /clock messages are its input, as the states are the observer's: it does
+not run on sim time itself. (Sim time would have rclpy's TimeSource set the node's clock
+and run its jump callbacks on every step, which costs more than answering the tick.)
 """
 
 from __future__ import annotations
 
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
+from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
@@ -19,6 +22,7 @@ from ftdob_ros import topics
 from ftdob_ros.core import builders
 from ftdob_ros.core.timebase import period_ns
 from ftdob_ros.core.timebase import seconds
+from ftdob_ros.core.timebase import stamp_to_ns
 from ftdob_ros.core.timebase import to_ns
 from ftdob_ros.messages import set_stamp
 from ftdob_ros.nodes import clocks
@@ -35,6 +39,7 @@ class ReferenceNode(GraphNode):
     """Reference generator node; see the module docstring."""
 
     kind = 'reference'
+    follows_clock = False   # lockstep: the /clock messages it answers are its time
     samples_are = 'timer periods'
 
     def _setup(self):
@@ -42,20 +47,15 @@ class ReferenceNode(GraphNode):
         self.t0 = None
         self.last_clock = None
         self._last_move_ns = 0
-        self._jump = None
 
     def _configure(self):
         self.reference = builders.build_reference(self.params.values)
         self.pub = self.publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
         if self.lockstep:
-            # on sim time (GraphNode sets it in lockstep) the node's clock follows /clock:
-            # answer each tick from a clock jump callback instead of a second /clock
-            # subscription, and re-send the current reference while the clock stands still
-            # (the graph waits for it)
-            self._jump = self.get_clock().create_jump_callback(
-                JumpThreshold(min_forward=Duration(nanoseconds=1),
-                              min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-                post_callback=self._while_up(self._on_jump, active_only=True))
+            # every tick answered (a best-effort data subscriber, as the others in lockstep:
+            # the current reference is sent again while the clock stands still, since the
+            # graph waits for it)
+            self.subscription(ClockMsg, topics.CLOCK, self._on_clock, qos.DATA_SUB)
             self.timer(STILL_S, self._on_still, clock=clocks.steady_clock())
         else:
             self._ticks = TimerTicks(period_ns(self.params['rate_hz']))
@@ -67,25 +67,21 @@ class ReferenceNode(GraphNode):
             self._ticks.start()
         self.diag.set_phase('running')
 
-    def _release(self):
-        if self._jump is not None:
-            self._jump.unregister()
-            self._jump = None
-        super()._release()
-
     def _on_params(self, names):
         self.reference = builders.build_reference(self.params.values)
         self.get_logger().info(f'reference now {self.reference.params()}')
 
-    def _on_jump(self, jump):
+    def _on_clock(self, msg: ClockMsg):
         self.diag.count_in(topics.CLOCK)
-        self._tick_at(self.get_clock().now().nanoseconds)
+        self._tick_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec))
 
     def _on_still(self):
-        t_ns = self.get_clock().now().nanoseconds
-        still = clocks.now_steady_ns() - self._last_move_ns > to_ns(STILL_S)
-        if self.last_clock is None or (t_ns == self.last_clock and still):
-            self._tick_at(t_ns, resend=True)
+        # before the first tick: the reference at t = 0, the plant's first sample
+        if self.last_clock is None:
+            return self._tick_at(0, resend=True)
+        if clocks.now_steady_ns() - self._last_move_ns > to_ns(STILL_S):
+            self._tick_at(self.last_clock, resend=True)
+        return None
 
     def _tick_at(self, t_ns, resend=False):
         if self.last_clock is not None and t_ns < self.last_clock:
