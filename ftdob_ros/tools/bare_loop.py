@@ -208,8 +208,8 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=Fals
                 return
             self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, qos.DATA_PUB)
             if lockstep:
-                # (the QoS of rclpy's TimeSource, which the graph's reference follows)
-                self.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, qos.LATEST)
+                # (as the graph's reference takes /clock)
+                self.create_subscription(ClockMsg, topics.CLOCK, self.on_clock, sub_qos)
             else:
                 self.create_timer(seconds(period_ns(reference_hz)), self.tick,
                                   clock=clocks.steady_clock())
