@@ -122,7 +122,7 @@ DEFAULT_JOINT = 'motor_joint'
 
 COMMON = (
     _p('lockstep', False, 'Lockstep timing: the plant waits for the command of each sample '
-       "before it advances; the nodes follow the plant's /clock (sim time) or its stamps. "
+       "before it advances; the nodes go by the plant's /clock or by its stamps. "
        'False: realtime', read_only=True),
     _p('joint_name', DEFAULT_JOINT, 'Name of the joint in JointState messages (the one-joint '
        'form of joint_names)', read_only=True),

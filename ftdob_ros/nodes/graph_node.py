@@ -79,8 +79,8 @@ class GraphNode(LifecycleNode):
     own_signals = False
     startup_errors = ()
     # lockstep: does the node run on the plant's /clock (sim time)? One driven by the stamps
-    # of its messages does not, and with use_sim_time off it takes no /clock message per
-    # sample
+    # of its messages (or by the /clock messages themselves, as the reference) does not, and
+    # with use_sim_time off rclpy's TimeSource takes no /clock message per sample for it
     follows_clock = True
     # realtime: what the node's samples are, for its overload measure (keeping_up); '' for
     # a node without one

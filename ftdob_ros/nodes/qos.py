@@ -8,7 +8,8 @@ The data publishers (/joint_states, /joint_commands, /reference, the estimates,
 with the graph) still gets the first ones; one that matches a restarted node more than 1000
 samples late gets the last 1000. /clock and /diagnostics are reliable and volatile.
 
-The graph's own data subscribers (observer, controller, plant) are best effort and volatile,
+The graph's own data subscribers (observer, controller, plant; the reference's /clock in
+lockstep) are best effort and volatile,
 but for the observer's command input in lockstep (below):
 - they match a driver that publishes best effort (SensorDataQoS) as well as a reliable one;
 - they cost no acknowledgements (``ftdob bench --graph --only lockstep`` measures the
@@ -52,7 +53,8 @@ DATA_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DATA_DEPTH,
 # subscribers of the graph (see above); a short queue is enough for nodes that keep up
 DATA_SUB = best_effort(100)
 
-# /clock in lockstep: reliable (rclpy's own TimeSource subscribes best effort, which matches)
+# /clock in lockstep: reliable (the reference and rclpy's own TimeSource of a node on sim
+# time, the recorder's, subscribe best effort, which matches)
 CLOCK = reliable_volatile(100)
 
 DIAGNOSTICS = reliable_volatile(50)

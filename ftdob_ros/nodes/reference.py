@@ -76,12 +76,12 @@ class ReferenceNode(GraphNode):
         self._tick_at(stamp_to_ns(msg.clock.sec, msg.clock.nanosec))
 
     def _on_still(self):
-        # before the first tick: the reference at t = 0, the plant's first sample
-        if self.last_clock is None:
-            return self._tick_at(0, resend=True)
-        if clocks.now_steady_ns() - self._last_move_ns > to_ns(STILL_S):
+        # the last tick's reference again (a lost one: the graph waits for it); before the
+        # first tick there is nothing to answer, and the plant sends sample 0 and its tick
+        # again until the graph answers it
+        if self.last_clock is not None and \
+                clocks.now_steady_ns() - self._last_move_ns > to_ns(STILL_S):
             self._tick_at(self.last_clock, resend=True)
-        return None
 
     def _tick_at(self, t_ns, resend=False):
         if self.last_clock is not None and t_ns < self.last_clock:
