@@ -54,17 +54,16 @@ def read_joints(msg, joints, fields=('position', 'velocity')):
         else _index(list(names), joints)
     if isinstance(index, str):
         return None, WRONG_JOINT, index
-    values = []
-    for f in fields:
-        arr = getattr(msg, f)
+    arrays = [getattr(msg, f) for f in fields]
+    for f, arr in zip(fields, arrays):
         if len(arr) != n:
             return None, MISMATCHED, f'{f} has {len(arr)} entries for {n} names'
-        values.append(tuple(map(float, arr)) if index is None else
-                      tuple([float(arr[i]) for i in index]))
+    values = tuple(tuple(map(float, arr)) if index is None else
+                   tuple([float(arr[i]) for i in index]) for arr in arrays)
     for f, v in zip(fields, values):
         if not all(map(math.isfinite, v)):
             return None, NON_FINITE, f'{f} {v}'
-    return tuple(values), '', ''
+    return values, '', ''
 
 
 def _index(names, joints):
