@@ -41,19 +41,58 @@ def test_the_bare_loop_passes_the_reference_traffic_when_asked(domain_id):
     assert rt['samples'] > 0 and set(rt['cpu']) == set(config.processes('control', False))
 
 
-@pytest.mark.parametrize('reference', [False, True])
-def test_the_reference_traffic_is_wired_only_when_asked(domain_id, reference):
+@pytest.fixture
+def bare_nodes(domain_id):
+    """Return make(lockstep, reference): the bare nodes in this process, destroyed after."""
     rclpy.init()
-    try:
-        nodes = bare_loop._make_nodes(bare_loop.NODES, 1000.0, 1.0, True, os.devnull,
-                                      reference=reference)
-        wired = {n.get_name(): ({p.topic_name for p in n.publishers},
-                                {s.topic_name for s in n.subscriptions}) for n in nodes}
-        extra = {('plant', 'pub', '/clock'), ('reference', 'pub', '/reference'),
-                 ('reference', 'sub', '/clock'), ('controller', 'sub', '/reference')}
-        assert {(name, kind, topic) for name, kind, topic in extra
-                if topic in wired[name][kind == 'sub']} == (extra if reference else set())
-        for n in nodes:
-            n.destroy_node()
-    finally:
-        rclpy.shutdown()
+    made = []
+
+    def make(lockstep, reference):
+        made.extend(bare_loop._make_nodes(bare_loop.NODES, 1000.0, 1.0, lockstep, os.devnull,
+                                          reference=reference))
+        return {n.get_name(): n for n in made[-len(bare_loop.NODES):]}
+
+    yield make
+    for n in made:
+        n.destroy_node()
+    rclpy.shutdown()
+
+
+@pytest.mark.parametrize('lockstep', [True, False])
+@pytest.mark.parametrize('reference', [False, True])
+def test_the_reference_traffic_is_wired_only_when_asked(bare_nodes, lockstep, reference):
+    nodes = bare_nodes(lockstep, reference)
+    wired = {name: ({p.topic_name for p in n.publishers}, {s.topic_name for s in n.subscriptions},
+                    len(list(n.timers))) for name, n in nodes.items()}
+    # lockstep: /clock from the plant to the reference; realtime: the reference's own timer
+    extra = {('reference', 'pub', '/reference'), ('controller', 'sub', '/reference')}
+    extra |= {('plant', 'pub', '/clock'), ('reference', 'sub', '/clock')} if lockstep \
+        else {('reference', 'timer', '')}
+    found = {(name, kind, topic) for name, kind, topic in extra
+             if (wired[name][2] > 0 if kind == 'timer' else topic in wired[name][kind == 'sub'])}
+    assert found == (extra if reference else set())
+    assert '/clock' not in wired['plant'][0] or lockstep
+
+
+@pytest.mark.parametrize('reference', [False, True])
+def test_in_lockstep_the_controller_answers_once_the_reference_is_there_too(
+        bare_nodes, reference):
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from ftdob_ros.messages import set_stamp
+
+    controller = bare_nodes(True, reference)['controller']
+    sent = []
+    controller.pub.publish = sent.append
+    callbacks = {s.topic_name: s.callback for s in controller.subscriptions}
+    state, trajectory = JointState(name=['motor_joint'], position=[0.0], velocity=[0.0],
+                                   effort=[0.0]), JointTrajectory()
+    set_stamp(state.header, 5_000_000)
+    set_stamp(trajectory.header, 5_000_000)
+    callbacks['/joint_states'](state)
+    callbacks['/joint_estimates'](state)
+    assert len(sent) == (0 if reference else 1)
+    if reference:
+        callbacks['/reference'](trajectory)
+        assert len(sent) == 1

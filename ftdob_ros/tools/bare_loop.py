@@ -8,7 +8,8 @@ needs (state, estimate, command), with the graph's QoS (``nodes.qos``), its exec
 - plant: realtime, a steady timer at ``rate_hz`` publishes the state; a sample is late when
   the command answering the previous one had not come by the next tick, as the graph's
   plant counts it, and the latency runs from publishing a state to receiving its command;
-  lockstep, the command of sample k makes it publish k + 1 at once (steps per second);
+  lockstep, the command of sample k makes it publish k + 1 at once (steps per second,
+  from the first command on, as the graph's plant times them);
 - observer: answers each state with an estimate of the same stamp;
 - controller: realtime, answers each state at once (the freshest estimate, the graph's
   default timing); lockstep, once the state and the estimate of its stamp are there;
@@ -88,6 +89,7 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=Fals
             self.create_subscription(JointState, topics.JOINT_COMMANDS, self.on_command,
                                      qos.DATA_SUB)
             self.k, self.late, self.started, self.done = 0, 0, None, False
+            self.first_command = None   # lockstep: steps are timed from it, as the graph's
             self.stamp = 0
             self.answered = -1          # the stamp of the last command
             self.sent_at = {}
@@ -132,6 +134,8 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=Fals
                 self.latencies.append(time.monotonic_ns() - sent)
             self.answered = max(self.answered, stamp)
             if lockstep and stamp == self.stamp and not self.done:
+                if self.k == 0:
+                    self.first_command = time.monotonic_ns()
                 self.k += 1
                 self.finish_or(self.send)
 
@@ -139,13 +143,16 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=Fals
             if time.monotonic_ns() - self.started < duration_s * 1e9:
                 return send()
             self.done = True
-            wall = seconds(time.monotonic_ns() - self.started)
+            now = time.monotonic_ns()
             lat = sorted(self.latencies)
             stats = {'samples': self.k,
                      'late_fraction': None if lockstep else self.late / self.k,
                      'latency_p50_ms': percentile(lat, 50) * 1e-6 if lat else None,
                      'latency_p99_ms': percentile(lat, 99) * 1e-6 if lat else None,
-                     'steps_per_s': self.k / wall if lockstep else None}
+                     # (the graph's plant: the steps after the first command, over
+                     # the time since it; a slow start is not the loop's rate)
+                     'steps_per_s': (self.k - 1) / seconds(now - self.first_command)
+                     if lockstep and self.k > 1 else None}
             Path(stats_file).write_text(json.dumps(stats))
             print(COMPLETE, flush=True)
             return None
