@@ -122,6 +122,11 @@ def test_subscriptions_and_timers_work_only_while_active_unless_always(make_node
     work.callback(Empty())
     books.callback()
     assert fired == ['books', 'work', 'books']
+    n.trigger_activate()
+    rclpy.try_shutdown(context=n.context)   # active, and the context down: quiet all the same
+    work.callback(Empty())
+    books.callback()
+    assert fired == ['books', 'work', 'books']
 
 
 @pytest.mark.parametrize('args, waits', [
@@ -172,7 +177,8 @@ def test_a_read_only_start_value_refused_needs_a_restart(make_node):
     assert not n.set_parameters([Parameter('input_source', value='command')])[0].successful
 
 
-def test_a_start_set_the_builder_refuses_fails_configure_and_sim_time_still_holds(make_node):
+def test_a_start_set_the_builder_refuses_fails_configure_and_the_clock_setting_holds(
+        make_node):
     # each value passes its spec; together they do not (rise time over half a period)
     n = make_node(ReferenceNode, '-p', 'lockstep:=true', '-p', 'autostart:=false',
                   '-p', 'reference_type:=smooth_square', '-p', 'frequency:=10.0',
@@ -186,7 +192,8 @@ def test_a_start_set_the_builder_refuses_fails_configure_and_sim_time_still_hold
 
 
 def test_ros_time_is_the_system_clock_until_use_sim_time_and_then_clock(make_node):
-    # whether the node follows /clock is looked up once per change of use_sim_time
+    # ros_now follows use_sim_time as the node's clock does (RosNow asks the clock again
+    # after each change)
     n = make_node(ReferenceNode, '-p', 'lockstep:=false')
     before = time.time_ns()
     assert before <= n.ros_now() <= time.time_ns()
