@@ -140,7 +140,7 @@ class ControllerNode(GraphNode):
         state = self.read_state(msg, self.guard)
         if state is None:
             return None
-        stamp, values, verdict, why, _now = state
+        stamp, values, verdict, why = state
         y = (self.pack(values[0]), self.pack(values[1]))
         if verdict == 'reset':
             self.throttle.warn('reset', f'{why}: dropping buffered inputs')
@@ -244,9 +244,7 @@ class ControllerNode(GraphNode):
         self.commands.add(stamp, u)
         self._send(stamp, u)
         if not self.lockstep:
-            now = self.ros_now()
-            self.last_latency_ns = now - stamp
-            self.count_samples(late=self._period.late(now, stamp))
+            self.count_answer(stamp, self._period)
         self.diag.set_phase('running')
 
     def _send(self, stamp, u):

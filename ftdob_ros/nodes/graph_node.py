@@ -300,6 +300,17 @@ class GraphNode(LifecycleNode):
                          threshold=self.params['overload_late_fraction'],
                          what=self.samples_are)
 
+    def count_answer(self, stamp: int, period, skipped: int = 0):
+        """
+        Realtime: count the answer to the state stamped ``stamp``, sent just now.
+
+        Its latency (``last_latency_ns``, at the answer) and whether it is late against the
+        states' ``period`` (a SamplePeriod), after ``skipped`` states it never answered.
+        """
+        now = self.ros_now()
+        self.last_latency_ns = now - stamp
+        self.count_samples(late=skipped + period.late(now, stamp), samples=skipped + 1)
+
     def count_samples(self, late: int = 0, samples: int = 1):
         """Count realtime samples for the overload measure: ``late`` of ``samples`` late."""
         if self.keeping_up is not None:
@@ -330,9 +341,9 @@ class GraphNode(LifecycleNode):
         Read a joint_states message as the observer and the controller take it.
 
         The ``fields`` of the node's joints (``messages.read_joints``) and the verdict of
-        ``guard`` (a StreamGuard) on its stamp, judged in realtime against the receive time
-        too. Returns (stamp [ns], values, verdict, reason, receive time [ns] or None in
-        lockstep), or None for a message refused (counted and warned).
+        ``guard`` (a StreamGuard) on its stamp, judged in realtime against the node's ROS
+        time too (a stamp from the future). Returns (stamp [ns], values, verdict, reason), or
+        None for a message refused (counted and warned).
         """
         self.diag.count_in(topics.JOINT_STATES)
         values, kind, why = read_joints(msg, self.joints, fields)
@@ -343,7 +354,7 @@ class GraphNode(LifecycleNode):
         verdict, why = guard.check(stamp, now_ns=now)
         if verdict in StreamGuard.REJECT:
             return self.reject(topics.JOINT_STATES, verdict, why)
-        return stamp, values, verdict, why, now
+        return stamp, values, verdict, why
 
     @property
     def lifecycle_state(self) -> str:

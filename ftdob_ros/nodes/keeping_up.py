@@ -124,18 +124,6 @@ class KeepingUp:
                 'overloaded': self.overloaded}
 
 
-def late_answer(now_ns: int, stamp_ns: int, period_ns) -> bool:
-    """Tell whether an answer at ``now_ns`` to the sample stamped ``stamp_ns`` is late."""
-    return period_ns is not None and now_ns - stamp_ns > period_ns
-
-
-def skipped(stamp_ns: int, last_ns, period_ns) -> int:
-    """Return how many samples the stamps skipped between ``last_ns`` and ``stamp_ns``."""
-    if last_ns is None or period_ns is None or stamp_ns <= last_ns:
-        return 0
-    return max(0, round((stamp_ns - last_ns) / period_ns) - 1)
-
-
 class TimerTicks:
     """
     The periods of a timer each of its ticks stands for: one, or more after a stall.
@@ -181,23 +169,20 @@ class SamplePeriod:
         self._new = 0
         self.period_ns = None
 
-    def add(self, stamp_ns: int):
-        """Take one stamp; return the period [ns] (None before two stamps)."""
-        if self._last is not None and stamp_ns > self._last:
-            self._gaps.append(stamp_ns - self._last)
-            self._new += 1
-            if len(self._gaps) < self.size or self._new >= self.size:
-                gaps = sorted(self._gaps)
-                self.period_ns = gaps[len(gaps) // 2]
-                self._new = 0
-        self._last = stamp_ns
-        return self.period_ns
-
     def arrive(self, stamp_ns: int) -> int:
         """Take the next stamp; return how many samples it skipped since the last one."""
         last = self._last
-        return skipped(stamp_ns, last, self.add(stamp_ns))
+        self._last = stamp_ns
+        if last is None or stamp_ns <= last:
+            return 0
+        self._gaps.append(stamp_ns - last)
+        self._new += 1
+        if len(self._gaps) < self.size or self._new >= self.size:
+            gaps = sorted(self._gaps)
+            self.period_ns = gaps[len(gaps) // 2]
+            self._new = 0
+        return max(0, round((stamp_ns - last) / self.period_ns) - 1)
 
     def late(self, now_ns: int, stamp_ns: int) -> bool:
         """Tell whether an answer at ``now_ns`` to the sample stamped ``stamp_ns`` is late."""
-        return late_answer(now_ns, stamp_ns, self.period_ns)
+        return self.period_ns is not None and now_ns - stamp_ns > self.period_ns

@@ -198,7 +198,7 @@ class ObserverNode(GraphNode):
         state = self.read_state(msg, self.guard, fields)
         if state is None:
             return None
-        stamp, values, verdict, why, now = state
+        stamp, values, verdict, why = state
         y = (self.pack(values[0]), self.pack(values[1]))
         if verdict == 'duplicate':
             if self._last_out is not None and self._last is not None and \
@@ -216,9 +216,9 @@ class ObserverNode(GraphNode):
         effort = self.pack(values[2]) if self.source == 'state_effort' else None
         if self.source == 'command' and self.lockstep and self._last is not None and \
                 self._last[0] not in self.commands:
-            self._pending = (stamp, y, effort, now)   # its u has not come yet
+            self._pending = (stamp, y, effort)   # its u has not come yet
             return None
-        return self._estimate(stamp, y, effort, now)
+        return self._estimate(stamp, y, effort)
 
     def _input(self, stamp, effort):
         """Return the input u held over the sample before the state stamped ``stamp``."""
@@ -235,7 +235,7 @@ class ObserverNode(GraphNode):
             return self.zeros()
         return saturate(u, self.u_limit)
 
-    def _estimate(self, stamp, y, effort, now):
+    def _estimate(self, stamp, y, effort):
         dt = None if self._last is None else seconds(stamp - self._last[0])
         u = self._input(stamp, effort) if dt is not None else self.zeros()
         d_hat = observe(self.observer, y, u, dt)  # the simulator's step 4
@@ -248,18 +248,12 @@ class ObserverNode(GraphNode):
         self._last = (stamp, y)
         self._last_out = (d_hat, x_hat)
         self._publish(stamp, d_hat, x_hat)
-        if now is not None:   # (realtime)
-            self._count(stamp)
+        if not self.lockstep:
+            # the states skipped since the last, and this one's answer, late or not
+            self.count_answer(stamp, self._period, skipped=self._period.arrive(stamp))
         if first:
             self.diag.set_phase(f'{self.observer.kind}: running')
         return None
-
-    def _count(self, stamp):
-        """Realtime: the states skipped since the last, and this one's answer, late or not."""
-        gaps = self._period.arrive(stamp)
-        now = self.ros_now()   # (answered: the controller's latency too)
-        self.last_latency_ns = now - stamp
-        self.count_samples(late=gaps + self._period.late(now, stamp), samples=gaps + 1)
 
     def _publish(self, stamp, d_hat, x_hat):
         # all joints in one message: state estimate in position/velocity, d_hat in effort
