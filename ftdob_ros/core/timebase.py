@@ -67,7 +67,7 @@ def stamp_to_ns(sec: int, nanosec: int) -> int:
 def header_ns(msg) -> int:
     """Return the header stamp of a message (ROS or rosbags) in integer nanoseconds."""
     stamp = msg.header.stamp
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)   # (stamp_to_ns, on the loop's path)
+    return stamp_to_ns(stamp.sec, stamp.nanosec)
 
 
 def ns_to_stamp(ns: int) -> tuple[int, int]:

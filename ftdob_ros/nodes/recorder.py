@@ -107,7 +107,7 @@ class RecorderNode(GraphNode):
         self.observer_changes = []    # [t_ns, observer_type]
         initial = self.node_params.get('observer', {}).get('observer_type')
         if initial:
-            self.observer_changes.append([self.get_clock().now().nanoseconds, initial])
+            self.observer_changes.append([self.ros_now(), initial])
         # bookkeeping goes on while inactive: bringup waits for the recorder to be
         # subscribed before it activates the graph, and every node's parameters count
         self.subscription(ParameterEvent, topics.PARAMETER_EVENTS, self._on_param_event,
@@ -165,7 +165,7 @@ class RecorderNode(GraphNode):
 
     def _on_message(self, topic, raw):
         if self._store(f'write {topic}', self.writer.write, topic,
-                       self.get_clock().now().nanoseconds, raw):
+                       self.ros_now(), raw):
             self.received += 1
             self.diag.count_in(topic)
 
@@ -193,7 +193,7 @@ class RecorderNode(GraphNode):
             value = parameter_value_to_python(p.value)
             if node == 'observer' and p.name == 'observer_type' and \
                     values.get('observer_type') != value:
-                t = self.get_clock().now().nanoseconds
+                t = self.ros_now()
                 self.observer_changes.append([t, value])
                 if topics.META_OBSERVER_TYPE not in self.writer.custom:
                     self._store('write the metadata', self.writer.set_custom,

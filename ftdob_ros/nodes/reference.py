@@ -81,22 +81,21 @@ class ReferenceNode(GraphNode):
         # again until the graph answers it
         if self.last_clock is not None and \
                 clocks.now_steady_ns() - self._last_move_ns > to_ns(STILL_S):
-            self._tick_at(self.last_clock, resend=True)
+            self._publish(self.last_clock, self.last_clock)
 
-    def _tick_at(self, t_ns, resend=False):
+    def _tick_at(self, t_ns):
+        if t_ns == self.last_clock:
+            return   # (a tick sent again: answered already, and again while it stands still)
         if self.last_clock is not None and t_ns < self.last_clock:
             self.throttle.warn('clock', 'the clock went backwards (plant restarted?)')
-        if t_ns == self.last_clock and not resend:
-            return
-        if t_ns != self.last_clock:
-            self._last_move_ns = clocks.now_steady_ns()
+        self._last_move_ns = clocks.now_steady_ns()
         self.last_clock = t_ns
         self._publish(t_ns, t_ns)
 
     def _tick(self):
         merged, samples = self._ticks.tick(clocks.now_steady_ns())
         self.count_samples(late=merged, samples=samples)
-        stamp = self.get_clock().now().nanoseconds
+        stamp = self.ros_now()
         if self.t0 is None:
             self.t0 = stamp
         self._publish(stamp, stamp - self.t0)
