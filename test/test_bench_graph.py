@@ -13,6 +13,7 @@ from ftdob_ros.core.metrics import percentile
 from ftdob_ros.tools.bench_graph import compare
 from ftdob_ros.tools.bench_graph import host_round_trips
 from ftdob_ros.tools.bench_graph import host_wakeups
+from ftdob_ros.tools.bench_graph import layout_figures
 from ftdob_ros.tools.bench_graph import report
 from ftdob_ros.tools.bench_graph import round_trip_layouts
 from ftdob_ros.tools.bench_graph import TARGETS
@@ -143,22 +144,17 @@ def test_a_layout_is_judged_against_the_bare_loop_and_the_floor():
 def test_the_reference_traffic_is_reported_against_the_bare_loop_and_the_graph():
     graph, bare, bare_ref = (_layout(0.012, 0.52, 1600.0), _layout(0.003, 0.40, 2000.0),
                              _layout(0.004, 0.44, 1500.0))
-    single = {'steps_per_s': 1000.0}
-    figures = {'runs': {}, 'host': {}, 'tracking': {}, 'layouts': {
-        'processes': dict(graph, bare=bare, bare_reference=bare_ref,
-                          floor_late_fraction=0.002,
-                          vs_bare=compare(graph, bare, 0.002, TARGETS['processes']),
-                          reference_traffic=compare(bare_ref, bare, 0.002, {}),
-                          vs_bare_reference=compare(graph, bare_ref, 0.002, {})),
-        'single': dict(single, bare={'steps_per_s': 4000.0},
-                       bare_reference={'steps_per_s': 2500.0}, floor_late_fraction=None,
-                       vs_bare=compare(single, {'steps_per_s': 4000.0}, None,
-                                       TARGETS['single']),
-                       reference_traffic=compare({'steps_per_s': 2500.0},
-                                                 {'steps_per_s': 4000.0}, None, {}),
-                       vs_bare_reference=compare(single, {'steps_per_s': 2500.0}, None, {}))}}
-    text = report(figures)
-    assert 'realtime 1000 Hz, bare + reference: late 0.40 %, cpu total 0.44 core' in text
+    processes = layout_figures(graph, bare, bare_ref, 0.002, TARGETS['processes'])
+    assert processes['vs_bare'] == compare(graph, bare, 0.002, TARGETS['processes'])
+    assert processes['reference_traffic'] == {'cpu_x_bare': pytest.approx(1.1),
+                                              'lockstep_x_bare': 0.75}
+    single = layout_figures({'steps_per_s': 1000.0}, {'steps_per_s': 4000.0},
+                            {'steps_per_s': 2500.0}, None, TARGETS['single'])
+    assert single['vs_bare_reference'] == {'cpu_x_bare': None, 'lockstep_x_bare': 0.4}
+    text = report({'runs': {}, 'host': {}, 'tracking': {},
+                   'layouts': {'processes': processes, 'single': single}})
+    assert 'realtime 1000 Hz, bare + reference: late 0.40 %, latency p50 0.200 ms, p99 ' \
+           '0.400 ms, cpu total 0.44 core' in text
     assert 'lockstep, bare + reference: 1500 steps/s' in text
     assert 'the reference traffic alone (bare + reference against bare): cpu 1.10x, ' \
            'lockstep 0.75x' in text
@@ -167,6 +163,11 @@ def test_the_reference_traffic_is_reported_against_the_bare_loop_and_the_graph()
     assert 'the reference traffic alone (bare + reference against bare): lockstep 0.62x' \
         in text
     assert 'the graph against bare + reference: lockstep 0.40x' in text
+    # the JSON of a run from before the reference traffic: the lines without it
+    old = {k: v for k, v in processes.items()
+           if k not in ('bare_reference', 'reference_traffic', 'vs_bare_reference')}
+    text = report({'runs': {}, 'host': {}, 'tracking': {}, 'layouts': {'processes': old}})
+    assert 'bare + reference' not in text and 'lockstep: graph 1600 steps/s' in text
 
 
 def test_percentile_is_the_nearest_rank():

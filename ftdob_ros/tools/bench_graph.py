@@ -234,6 +234,13 @@ def _ratio(a, b):
     return a / b if a is not None and b else None
 
 
+def ratios(a: dict, b: dict) -> dict:
+    """Return a's CPU and lockstep rate as multiples of b's (None where one is missing)."""
+    return {'cpu_x_bare': _ratio((a.get('cpu') or {}).get('total'),
+                                 (b.get('cpu') or {}).get('total')),
+            'lockstep_x_bare': _ratio(a.get('steps_per_s'), b.get('steps_per_s'))}
+
+
 def compare(graph: dict, bare: dict, floor, targets: dict) -> dict:
     """
     Return the graph's figures of one layout against the bare loop's and the host floor's.
@@ -245,9 +252,7 @@ def compare(graph: dict, bare: dict, floor, targets: dict) -> dict:
     (None where a figure is missing).
     """
     late = graph.get('late_fraction')
-    out = {'cpu_x_bare': _ratio((graph.get('cpu') or {}).get('total'),
-                                (bare.get('cpu') or {}).get('total')),
-           'lockstep_x_bare': _ratio(graph.get('steps_per_s'), bare.get('steps_per_s')),
+    out = {**ratios(graph, bare),
            'late_over_floor': None if late is None or floor is None else late - floor,
            'bare_late_over_floor': None if bare.get('late_fraction') is None or floor is None
            else bare['late_fraction'] - floor,
@@ -258,6 +263,20 @@ def compare(graph: dict, bare: dict, floor, targets: dict) -> dict:
         met[key] = None if value is None else (value >= bound if key == 'lockstep_x_bare'
                                                else value <= bound)
     return dict(out, targets=dict(targets), met=met)
+
+
+def layout_figures(graph: dict, bare: dict, bare_reference: dict, floor, targets: dict) -> dict:
+    """
+    Return one layout's figures: the graph's, and against the floors (the layouts section).
+
+    ``vs_bare`` judges the graph against the bare loop and ``targets``; beside it what the
+    reference traffic alone costs the bare loop (``reference_traffic``) and the graph
+    against the floor that passes it (``vs_bare_reference``), as :func:`ratios`.
+    """
+    return dict(graph, bare=bare, bare_reference=bare_reference, floor_late_fraction=floor,
+                vs_bare=compare(graph, bare, floor, targets),
+                reference_traffic=ratios(bare_reference, bare),
+                vs_bare_reference=ratios(graph, bare_reference))
 
 
 def run(args, say=print) -> dict:
@@ -336,14 +355,8 @@ def run(args, say=print) -> dict:
                 for b, figures in bares.items():
                     figures.update(medians(runs[b], BARE_KEYS), cpu=cpu_medians(runs[b]))
             floor = median(runs['floor'])
-            bare, bare_ref = bares['bare'], bares['bare_reference']
-            out['layouts'][layout] = dict(
-                graph, bare=bare, bare_reference=bare_ref, floor_late_fraction=floor,
-                vs_bare=compare(graph, bare, floor, TARGETS[layout]),
-                # what the reference traffic alone costs the bare loop, and the graph
-                # against a floor that passes its messages
-                reference_traffic=compare(bare_ref, bare, floor, {}),
-                vs_bare_reference=compare(graph, bare_ref, floor, {}))
+            out['layouts'][layout] = layout_figures(graph, **bares, floor=floor,
+                                                    targets=TARGETS[layout])
             out['runs'][f'layout_{layout}'] = runs
     if 'joints' in only:
         # one motor (the scenario) and six (six_motors) at 1 kHz, six with the one's timing
@@ -431,9 +444,13 @@ def _met(vs: dict, key: str, text: str) -> str:
 def _layout_lines(layout: str, r: dict) -> list:
     """Return the lines of one layout: the graph, the bare loop, the ratios to the targets."""
     vs, bare, t = r['vs_bare'], r['bare'], r['vs_bare']['targets']
+    ref = r.get('bare_reference')   # (missing in the JSON of older runs)
     lines = [f'  layout {layout} ({config.LAYOUTS[layout]}):']
-    if 'late_fraction' in r:
-        for who, x in (('graph', r), ('bare ', bare)):
+    realtime = 'late_fraction' in r
+    if realtime:
+        for who, x in (('graph', r), ('bare ', bare), ('bare + reference', ref)):
+            if x is None:
+                continue
             lines.append(f'    realtime 1000 Hz, {who}: late {pct(x["late_fraction"])}, latency '
                          f'p50 {num(x["latency_p50_ms"], ".3f", " ms")}, p99 '
                          f'{num(x["latency_p99_ms"], ".3f", " ms")}, cpu {_cpu(x["cpu"])}')
@@ -451,20 +468,15 @@ def _layout_lines(layout: str, r: dict) -> list:
         f'graph {num(r["steps_per_s"], ".0f")} steps/s, bare '
         f'{num(bare["steps_per_s"], ".0f")} steps/s: '
         f'{num(vs["lockstep_x_bare"], ".2f", "x")} (target >= {t["lockstep_x_bare"]:g}x)')))
-    ref = r.get('bare_reference')
     if ref is None:
         return lines
-    traffic, vs_ref = r['reference_traffic'], r['vs_bare_reference']
-    if 'late_fraction' in ref:
-        lines.append(f'    realtime 1000 Hz, bare + reference: late {pct(ref["late_fraction"])}'
-                     f', cpu {_cpu(ref["cpu"])}')
     lines.append(f'    lockstep, bare + reference: {num(ref["steps_per_s"], ".0f")} steps/s')
-    lines.append('    the reference traffic alone (bare + reference against bare): ' + ', '.join(
-        ([f'cpu {num(traffic["cpu_x_bare"], ".2f", "x")}'] if 'late_fraction' in ref else [])
-        + [f'lockstep {num(traffic["lockstep_x_bare"], ".2f", "x")}']))
-    lines.append('    the graph against bare + reference: ' + ', '.join(
-        ([f'cpu {num(vs_ref["cpu_x_bare"], ".2f", "x")}'] if 'late_fraction' in ref else [])
-        + [f'lockstep {num(vs_ref["lockstep_x_bare"], ".2f", "x")}']))
+    for label, x in (('the reference traffic alone (bare + reference against bare)',
+                      r['reference_traffic']),
+                     ('the graph against bare + reference', r['vs_bare_reference'])):
+        lines.append(f'    {label}: ' + ', '.join(
+            ([f'cpu {num(x["cpu_x_bare"], ".2f", "x")}'] if realtime else [])
+            + [f'lockstep {num(x["lockstep_x_bare"], ".2f", "x")}']))
     return lines
 
 
