@@ -12,7 +12,7 @@ import pytest
 
 from ftdob_ros.tools import netns
 
-UNAVAILABLE = netns.unavailable()   # (it makes and removes a namespace to find out)
+UNAVAILABLE = netns.unavailable()
 needs_root = pytest.mark.skipif(bool(UNAVAILABLE), reason=UNAVAILABLE or 'ok')
 
 # sends N numbered datagrams from side a to side b and prints what b received, in order

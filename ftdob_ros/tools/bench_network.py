@@ -12,7 +12,7 @@ processes together (fractions of a core, from the recorder's first bytes to the 
 end: the network profile's cost beside the loopback one's). A state crosses the link once and
 its command once, so a command is late at 1000 Hz once the one-way delay passes about
 0.5 ms: then the loop runs on the command of an earlier sample, and Me says what that
-costs. Medians of ``repeats`` runs. Root only (the namespaces); :func:`unavailable` says
+costs. Medians of ``repeats`` runs. Root only (the namespaces); ``netns.unavailable`` says
 why not.
 """
 

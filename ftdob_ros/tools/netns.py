@@ -25,6 +25,7 @@ to skip with the reason.
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import os
 import random
@@ -46,8 +47,9 @@ def _ip(*args, check=True) -> subprocess.CompletedProcess:
     return subprocess.run(['ip', *args], capture_output=True, text=True, check=check)
 
 
+@functools.cache
 def unavailable() -> str:
-    """Return why namespaces cannot be made here ('' if they can)."""
+    """Return why namespaces cannot be made here ('' if they can), found out once."""
     if os.geteuid() != 0:
         return 'network namespaces need root (CAP_NET_ADMIN, CAP_SYS_ADMIN)'
     name = f'{PREFIX}-{os.getpid()}-probe-a'
