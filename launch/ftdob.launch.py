@@ -158,27 +158,24 @@ def launch_processes(params_file, overrides: dict, layout: str, record: bool,
     return out
 
 
-def transport_env(transport: str, environ=None) -> dict:
+def transport_env(transport: str) -> dict:
     """
     Return the variables that give a node process ``transport``; {} for '' (as exported).
 
     {FASTRTPS_DEFAULT_PROFILES_FILE, ROS_AUTOMATIC_DISCOVERY_RANGE}, as ``ftdob bringup
-    --transport`` sets them (``environment.apply_transport``; ``environ``: the launching
-    shell's variables, os.environ by default). Raises ConfigError for an unknown transport.
+    --transport`` sets them (``environment.apply_transport``: a named transport sets both
+    whatever the shell says). Raises ConfigError for an unknown transport.
     """
-    import os
-
     from ftdob_ros.graph import environment
 
     if not transport:
         return {}
-    env = dict(os.environ if environ is None else environ)
+    env = {}
     try:
         environment.apply_transport(env, transport)
     except FtdobError as err:
         raise ConfigError(f'transport:={transport}: {err}') from err
-    return {k: env[k] for k in (environment.PROFILES_VAR, environment.DISCOVERY_VAR)
-            if k in env}
+    return env
 
 
 def _launch_setup(context):

@@ -154,18 +154,20 @@ def test_launch_description_nodes(tmp_path, monkeypatch, record):
     assert names == expected
 
 
-def test_the_transport_argument_gives_the_profile_and_discovery_of_bringup():
+def test_the_transport_argument_gives_the_profile_and_discovery_of_bringup(monkeypatch):
     from ftdob_ros.graph import environment
 
     module = load_launch_module()
-    shell = {environment.DISCOVERY_VAR: 'LOCALHOST'}
-    env = module.transport_env('network', shell)
-    assert env == {environment.PROFILES_VAR: str(environment.transport_profile('network')),
-                   environment.DISCOVERY_VAR: 'SUBNET'}
+    # whatever the shell exports: a named transport sets both variables for the nodes
+    monkeypatch.setenv(environment.PROFILES_VAR, '/my/profile.xml')
+    monkeypatch.setenv(environment.DISCOVERY_VAR, 'LOCALHOST')
+    assert module.transport_env('network') == {
+        environment.PROFILES_VAR: str(environment.transport_profile('network')),
+        environment.DISCOVERY_VAR: 'SUBNET'}
+    assert module.transport_env('loopback') == {
+        environment.PROFILES_VAR: str(environment.transport_profile('loopback')),
+        environment.DISCOVERY_VAR: 'LOCALHOST'}
     # empty: the shell's own setup, untouched (the nodes inherit it)
-    assert module.transport_env('', {environment.PROFILES_VAR: '/my/profile.xml',
-                                     environment.DISCOVERY_VAR: 'SUBNET'}) == {}
-    assert module.transport_env('loopback', {environment.PROFILES_VAR: '/my/profile.xml'})[
-        environment.PROFILES_VAR] == str(environment.transport_profile('loopback'))
+    assert module.transport_env('') == {}
     with pytest.raises(ConfigError, match='transport:=udp'):
-        module.transport_env('udp', {})
+        module.transport_env('udp')
