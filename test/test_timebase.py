@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ftdob_ros.core.timebase import lockstep_rate
 from ftdob_ros.core.timebase import next_due
 from ftdob_ros.core.timebase import samples_in
 from ftdob_ros.core.timebase import seconds
@@ -27,3 +28,11 @@ def test_a_run_has_the_samples_before_its_duration():
     assert samples_in(10_400_000, 1_000_000) == 11          # t = 0 .. 10 ms < 10.4 ms
     assert samples_in(1, 1_000_000) == 1
     assert samples_in(0, 1_000_000) == 1                    # (at least the first one)
+
+
+def test_a_lockstep_rate_is_timed_from_the_first_command():
+    # 1001 samples: 1000 steps after the first command, 0.5 s later
+    assert lockstep_rate(1001, 2_000_000_000, 2_500_000_000) == 2000.0
+    # a slow start before the first command does not count; nothing to time yet
+    assert lockstep_rate(1, 0, 10) is None
+    assert lockstep_rate(5, None, 10) is None

@@ -91,3 +91,16 @@ def next_due(due_ns: int, now_ns: int, period_ns: int) -> tuple[int, int]:
 def woke_late(lag_ns: int, period_ns: int) -> bool:
     """Tell whether a wake-up came more than half a period after its due time."""
     return 2 * lag_ns > period_ns
+
+
+def lockstep_rate(samples: int, first_command_ns, now_ns: int):
+    """
+    Return a lockstep run's rate [steps/s] at ``now_ns``; None before two samples.
+
+    Timed from the first command applied: the ``samples - 1`` steps after it over the time
+    since it, so that a slow start of the graph (its nodes matching) is not its rate. The
+    graph's plant and the bench's bare loop count alike.
+    """
+    if first_command_ns is None or samples < 2 or now_ns <= first_command_ns:
+        return None
+    return (samples - 1) / seconds(now_ns - first_command_ns)

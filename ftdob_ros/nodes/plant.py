@@ -32,6 +32,7 @@ from ftdob_ros.core.metrics import percentile
 from ftdob_ros.core.simulator import actuate
 from ftdob_ros.core.simulator import measure
 from ftdob_ros.core.timebase import header_ns
+from ftdob_ros.core.timebase import lockstep_rate
 from ftdob_ros.core.timebase import MAX_STEP_SAMPLES
 from ftdob_ros.core.timebase import next_due
 from ftdob_ros.core.timebase import seconds
@@ -223,9 +224,8 @@ class PlantNode(GraphNode):
 
     def _finish(self):
         self.complete = True
-        if self._first_command_ns is not None and self.k > 1:
-            wall = seconds(clocks.now_steady_ns() - self._first_command_ns)
-            self.steps_per_s = (self.k - 1) / wall
+        self.steps_per_s = lockstep_rate(self.k, self._first_command_ns,
+                                         clocks.now_steady_ns())
         rate = f', {self.steps_per_s:.0f} steps/s' if self.steps_per_s else ''
         self.get_logger().info(f'{topics.PLANT_COMPLETE}: {self.k} samples, '
                                f'{seconds(self.t_ns):g} s of plant time{rate}')
