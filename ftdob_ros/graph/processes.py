@@ -212,6 +212,9 @@ class NodeGraph:
     hosts : dict, optional
         {process: the command prefix that starts it elsewhere}, e.g. ``ip netns exec NAME``
         for a "host" that is a network namespace (``tools.netns``); the others start here.
+    command : callable, optional
+        ``command(process, nodes)``: the program that runs a process, before ``args``,
+        instead of the node's executable or the container (the bench's bare loop).
 
     Attributes
     ----------
@@ -228,9 +231,10 @@ class NodeGraph:
     """
 
     def __init__(self, processes: dict, args, env: dict, *, relay=None, poll_s: float = 0.05,
-                 hosts: dict | None = None):
+                 hosts: dict | None = None, command=None):
         self.processes = {name: tuple(nodes) for name, nodes in processes.items()}
         self.hosts = dict(hosts or {})
+        self.command = command
         self.names = list(self.processes)
         self.args, self.env = list(args), env
         self.poll_s = poll_s
@@ -296,12 +300,14 @@ class NodeGraph:
         """Start process ``name`` (again, if it was killed); return it."""
         self.down.discard(name)
         nodes = self.processes[name]
-        args = self.args if nodes == (name,) else \
-            self.args + ['-p', f'nodes:=[{", ".join(nodes)}]']
-        prefix = self.hosts.get(name)
+        if self.command is not None:
+            cmd, args = list(self.command(name, nodes)), self.args
+        else:
+            cmd = executable(name)
+            args = self.args if nodes == (name,) else \
+                self.args + ['-p', f'nodes:=[{", ".join(nodes)}]']
         self.procs[name] = NodeProcess(name, args, self.env, relay=self._line,
-                                       cmd=None if prefix is None else
-                                       list(prefix) + executable(name))
+                                       cmd=list(self.hosts.get(name, ())) + cmd)
         return self.procs[name]
 
     def host(self, node: str) -> str:

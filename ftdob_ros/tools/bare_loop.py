@@ -58,6 +58,7 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=Fals
     from trajectory_msgs.msg import JointTrajectoryPoint
 
     from ftdob_ros.core.timebase import header_ns
+    from ftdob_ros.core.timebase import lockstep_rate
     from ftdob_ros.core.timebase import stamp_to_ns
     from ftdob_ros.messages import set_stamp
     from ftdob_ros.nodes import clocks
@@ -149,10 +150,8 @@ def _make_nodes(names, rate_hz, duration_s, lockstep, stats_file, reference=Fals
                      'late_fraction': None if lockstep else self.late / self.k,
                      'latency_p50_ms': percentile(lat, 50) * 1e-6 if lat else None,
                      'latency_p99_ms': percentile(lat, 99) * 1e-6 if lat else None,
-                     # (the graph's plant: the steps after the first command, over
-                     # the time since it; a slow start is not the loop's rate)
-                     'steps_per_s': (self.k - 1) / seconds(now - self.first_command)
-                     if lockstep and self.k > 1 else None}
+                     'steps_per_s': lockstep_rate(self.k, self.first_command, now)
+                     if lockstep else None}
             Path(stats_file).write_text(json.dumps(stats))
             print(COMPLETE, flush=True)
             return None
@@ -268,9 +267,7 @@ def run(layout: str, *, rate_hz: float = 1000.0, duration_s: float = 5.0,
     {late_fraction, latency_p50_ms, latency_p99_ms, steps_per_s, cpu: {process: fraction of
     a core}}: the plant's figures, and each process's CPU from the plant's start to its end.
     """
-    from ftdob_ros.graph.processes import CpuMeter
-    from ftdob_ros.graph.processes import NodeProcess
-    from ftdob_ros.graph.processes import stop_graph
+    from ftdob_ros.graph.processes import NodeGraph
     layout_nodes = {p: tuple(n for n in nodes if n in NODES)
                     for p, nodes in config.processes(layout, record=False).items()}
     with tempfile.TemporaryDirectory(prefix='ftdob_bare_') as tmp:
@@ -278,30 +275,25 @@ def run(layout: str, *, rate_hz: float = 1000.0, duration_s: float = 5.0,
         common = ['--rate-hz', str(rate_hz), '--duration', str(duration_s),
                   '--stats', str(stats_file)] + (['--lockstep'] if lockstep else []) \
             + (['--reference', '--reference-hz', str(reference_hz)] if reference else [])
-        procs = {p: NodeProcess(p, list(nodes) + common, env, relay=None,
-                                cmd=[sys.executable, '-m', 'ftdob_ros.tools.bare_loop'])
-                 for p, nodes in layout_nodes.items()}
-        plant = next(procs[p] for p, nodes in layout_nodes.items() if 'plant' in nodes)
-        meter = CpuMeter({p: pr.cpu_seconds for p, pr in procs.items()})
+        graph = NodeGraph(layout_nodes, common, env, poll_s=0.01, command=lambda _p, nodes: [
+            sys.executable, '-m', 'ftdob_ros.tools.bare_loop', *nodes])
+
+        def until(said):
+            # (a process that dies meanwhile ends it with its own lines: NodeGraph.run_for)
+            if not graph.run_for(timeout_s, check=lambda: any(
+                    ln.endswith(said) for ln in graph.lines)):
+                raise GraphError(f'the bare loop ({layout}) did not get to "{said}" in '
+                                 f'{timeout_s:g} s:\n' + '\n'.join(graph.lines[-20:]))
+
         try:
-            t0 = time.monotonic()
-
-            def wait_for(line):
-                while line not in plant.lines:
-                    dead = next((pr for pr in procs.values() if not pr.running), None)
-                    if dead is not None or time.monotonic() - t0 > timeout_s:
-                        told = dead if dead is not None else plant
-                        raise GraphError(f'the bare loop ({layout}) did not get to "{line}"'
-                                         f' ({told.name}):\n' + '\n'.join(told.lines[-20:]))
-                    time.sleep(0.01)
-
-            wait_for(STARTED)
+            graph.start_all()
+            until(STARTED)
+            meter = graph.cpu_meter()
             meter.begin()
-            wait_for(COMPLETE)
+            until(COMPLETE)
             cpu = meter.stop()
         finally:
-            # one by one, the last started first, as NodeGraph.stop_all (which says why)
-            stop_graph(procs, [(p,) for p in reversed(list(procs))])
+            graph.stop_all()
         stats = json.loads(stats_file.read_text())
     stats['cpu'] = cpu
     return stats
