@@ -22,9 +22,10 @@ pytestmark = pytest.mark.graph
 def test_the_bare_loop_runs_in_the_processes_of_a_layout(domain_id, layout):
     env = graph_env(domain_id)
     processes = set(config.processes(layout, record=False))
-    # (how many samples, how late, how fast: the bench's figures, not asserted here)
+    # (how late and how fast: the bench's figures, not asserted here; but the timer never
+    # ticks faster than its rate, so 1 s at 200 Hz is at most 201 samples)
     rt = bare_loop.run(layout, rate_hz=200.0, duration_s=1.0, env=env)
-    assert rt['samples'] > 0 and rt['late_fraction'] is not None, rt
+    assert 0 < rt['samples'] <= 201 and 0.0 <= rt['late_fraction'] <= 1.0, rt
     assert rt['latency_p99_ms'] > 0.0 and set(rt['cpu']) == processes, rt
     lk = bare_loop.run(layout, duration_s=1.0, lockstep=True, env=env)
     assert lk['samples'] > 0 and lk['steps_per_s'] > 0.0 and lk['late_fraction'] is None, lk
@@ -91,8 +92,19 @@ def test_in_lockstep_the_controller_answers_once_the_reference_is_there_too(
     set_stamp(state.header, 5_000_000)
     set_stamp(trajectory.header, 5_000_000)
     callbacks['/joint_states'](state)
-    callbacks['/joint_estimates'](state)
-    assert len(sent) == (0 if reference else 1)
+    assert sent == []                       # a state alone: no answer
     if reference:
         callbacks['/reference'](trajectory)
-        assert len(sent) == 1
+        assert sent == []                   # nor with its reference, without the estimate
+    callbacks['/joint_estimates'](state)
+    assert len(sent) == 1
+
+
+def test_in_realtime_the_reference_publishes_on_its_own_timer(bare_nodes):
+    reference = bare_nodes(False, True)['reference']
+    sent = []
+    reference.pub.publish = sent.append
+    (timer,) = reference.timers
+    assert timer.timer_period_ns == 10_000_000    # (the reference_hz of bare_nodes: 100)
+    timer.callback()
+    assert len(sent) == 1 and list(sent[0].points[0].positions) == [0.0]

@@ -24,6 +24,7 @@ from ftdob_ros.graph.processes import NodeGraph
 from graph_helpers import count_lines
 from graph_helpers import endless_params
 from graph_helpers import ParameterClient
+from graph_helpers import stamps_of
 
 pytestmark = pytest.mark.graph
 
@@ -80,8 +81,7 @@ def test_the_contained_loop_tracks_as_a_separate_graph_does(hosted):
     """Commands answer the states, and the error is pulled in (test_graph's own checks)."""
     r = hosted.run
     before = r.t_ns < hosted.t_kill
-    commands = np.array([header_ns(m) for m in hosted.msgs[topics.JOINT_COMMANDS]],
-                        dtype=np.int64)
+    commands = stamps_of(hosted.msgs, topics.JOINT_COMMANDS)
     states = r.t_ns[before]
     assert states.size > 2 * RATE, states.size
     # the loop is closed, as test_graph's realtime check has it: a loop beside the suite's

@@ -122,7 +122,7 @@ def test_subscriptions_and_timers_work_only_while_active_unless_always(make_node
     work.callback(Empty())
     books.callback()
     assert fired == ['books', 'work', 'books']
-    n.trigger_activate()
+    assert n.trigger_activate() == TransitionCallbackReturn.SUCCESS and n.active
     rclpy.try_shutdown(context=n.context)   # active, and the context down: quiet all the same
     work.callback(Empty())
     books.callback()
@@ -203,11 +203,10 @@ def test_ros_time_is_the_system_clock_until_use_sim_time_and_then_clock(make_nod
     executor = make_executor(context=n.context)
     executor.add_node(n)
     try:
-        for _ in range(100):
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and n.get_clock().now().nanoseconds != 7_000_000_005:
             pub.publish(ClockMsg(clock=Time(sec=7, nanosec=5)))
             executor.spin_once(timeout_sec=0.05)
-            if n.get_clock().now().nanoseconds == 7_000_000_005:
-                break
         assert n.ros_now() == 7_000_000_005 == n.get_clock().now().nanoseconds
         assert n.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
         assert n.ros_now() >= before
@@ -224,8 +223,9 @@ def test_a_listened_publisher_counts_its_subscriptions_from_matched_events(make_
     executor.add_node(n)
     executor.add_node(other)
 
-    def spin_until(condition):
-        for _ in range(100):
+    def spin_until(condition, timeout_s=10.0):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
             if condition():
                 return True

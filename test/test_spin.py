@@ -94,14 +94,11 @@ def test_a_signal_while_the_process_starts_stops_it(domain_id, tmp_path, kind, s
     assert 'Traceback' not in out.stdout + out.stderr
 
 
-@pytest.mark.parametrize('asked, threads', [(None, '1'), ('2', '2')])
-def test_a_node_process_loads_numpy_without_a_blas_pool_unless_one_is_asked_for(asked,
-                                                                                threads):
-    # the threads numpy's loading adds: none without the pool (the node package is loaded
-    # first, as every node executable loads it)
-    code = ('import os\nimport ftdob_ros.nodes\nbefore = len(os.listdir("/proc/self/task"))\n'
+def _threads_numpy_adds(first, asked=None):
+    """Return (OPENBLAS_NUM_THREADS as seen, threads numpy's loading adds) after ``first``."""
+    code = (f'import os\n{first}\nbefore = len(os.listdir("/proc/self/task"))\n'
             'import numpy\nadded = len(os.listdir("/proc/self/task")) - before\n'
-            'print(os.environ["OPENBLAS_NUM_THREADS"], added)')
+            'print(os.environ.get("OPENBLAS_NUM_THREADS", "-"), added)')
     env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
     if asked is not None:
         env['OPENBLAS_NUM_THREADS'] = asked
@@ -109,6 +106,15 @@ def test_a_node_process_loads_numpy_without_a_blas_pool_unless_one_is_asked_for(
                          timeout=60, env=env)
     assert out.returncode == 0, out.stderr
     value, added = out.stdout.split()
-    assert value == threads
-    if asked is None:
-        assert added == '0', f'numpy started {added} threads'
+    return value, int(added)
+
+
+# on one core OpenBLAS starts no pool at all: nothing to tell apart
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='a single core: no BLAS pool either way')
+def test_a_node_process_loads_numpy_without_a_blas_pool_unless_one_is_asked_for():
+    # the control: without the node package, numpy's loading starts the pool's threads
+    assert _threads_numpy_adds('import ftdob_ros')[1] >= 1
+    # the node package first, as every node executable loads it: no pool
+    assert _threads_numpy_adds('import ftdob_ros.nodes') == ('1', 0)
+    # a user's value stands
+    assert _threads_numpy_adds('import ftdob_ros.nodes', asked='2')[0] == '2'
