@@ -242,8 +242,11 @@ def test_the_network_section_reports_each_link_and_timing_and_draws_them(tmp_pat
     assert '    link 2 ms          same_stamp: late 100.00 %, latency p50 4.300 ms' in text
     assert '    link 2 +- 1 ms     same_stamp: late 100.00 %' in text and 'Me n/a' in text
     assert 'Me 0.2100 rad, cpu 0.60 core' in text
-    [png] = bench_graph.draw({'network': _network_figures()}, tmp_path)
-    assert png == tmp_path / 'network.png' and png.read_bytes()[:4] == b'\x89PNG'
+    # drawn from the link settings the run recorded, and (an older run) from the defaults
+    for figures in (dict(_network_figures(), delays=[[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]],
+                         timings=['freshest', 'same_stamp']), _network_figures()):
+        [png] = bench_graph.draw({'network': figures}, tmp_path)
+        assert png == tmp_path / 'network.png' and png.read_bytes()[:4] == b'\x89PNG'
     skipped = {'host': {}, 'network': {'skipped': 'network namespaces need root'}}
     assert 'across a link: not measured (network namespaces need root)' in report(skipped)
     assert bench_graph.draw(skipped, tmp_path / 'none') == []

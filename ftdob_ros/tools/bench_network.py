@@ -83,10 +83,12 @@ def run(base: dict, *, repeats: int = 3, duration_s: float = 10.0, rate_hz: floa
     Return the section's figures, medians of ``repeats`` runs of the graph of ``base``.
 
     {'one_host': {timing: KEYS}, 'link': {delay_key: {timing: KEYS}}, 'rate_hz',
-    'duration_s', 'repeats', 'runs': every run's KEYS}. The runs of one repeat are
-    interleaved, so that a drift of the host shows in all.
+    'duration_s', 'repeats', 'delays' ([delay_ms, jitter_ms] as run), 'timings', 'runs':
+    every run's KEYS}. The runs of one repeat are interleaved, so that a drift of the host
+    shows in all.
     """
     out = {'rate_hz': rate_hz, 'duration_s': duration_s, 'repeats': repeats,
+           'delays': [list(d) for d in delays], 'timings': list(timings),
            'one_host': {}, 'link': {}, 'runs': {}}
     runs = {}
     with netns.Link(delay=True) as link:
@@ -131,9 +133,11 @@ def figure(f: dict, path) -> Path:
     from ftdob_ros.analysis.figures import plt
 
     fig, (ax_me, ax_lat) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for timing in TIMINGS:
-        # (the link's settings as run: DELAYS, without jitter on the line, with it as marks)
-        pts = [(d, f['link'][delay_key(d, j)][timing]) for d, j in sorted(DELAYS)
+    # the link's settings as run (the defaults for the figures of an older run): without
+    # jitter on the line, with it as marks
+    delays = [tuple(d) for d in f.get('delays', DELAYS)]
+    for timing in f.get('timings', TIMINGS):
+        pts = [(d, f['link'][delay_key(d, j)][timing]) for d, j in sorted(delays)
                if not j and timing in f['link'].get(delay_key(d, j), {})]
         if not pts:
             continue
@@ -147,7 +151,7 @@ def figure(f: dict, path) -> Path:
         one = f['one_host'].get(timing)
         if one:
             ax_me.axhline(one['me'], color=color, ls=':', label=f'one host, {timing}')
-        for d, j in DELAYS:
+        for d, j in delays:
             r = f['link'].get(delay_key(d, j), {})
             if j and timing in r:
                 ax_me.plot([d], [r[timing]['me']], 's', color=color, mfc='none',
