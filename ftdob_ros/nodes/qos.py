@@ -12,7 +12,7 @@ The graph's own data subscribers (observer, controller, plant; the reference's /
 lockstep) are best effort and volatile,
 but for the observer's command input in lockstep (below):
 - they match a driver that publishes best effort (SensorDataQoS) as well as a reliable one;
-- they cost no acknowledgements (``ftdob bench --graph --only lockstep`` measures the
+- they cost no acknowledgements (``ftdob bench --graph --only layouts`` measures the
   graph's rate);
 - in lockstep a lost sample is sent again, and the run stays exact (test_lockstep_loss):
   the plant re-sends the state and /clock after ``lockstep_timeout_s``, and the observer
